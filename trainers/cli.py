@@ -1,0 +1,104 @@
+"""The ``mas`` command: ``train``, ``eval``, ``reproduce``, ``watch``, ``bench``.
+
+``main(argv)`` returns on success and raises ``SystemExit(code)`` otherwise. A config problem (unknown
+or ill-typed key, bad game option, unusable ``--run-dir``) prints ``error: <message naming the key>``
+to stderr and exits 2 before any run folder is made.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Callable
+
+from trainers.config import ConfigError
+
+Handler = Callable[[argparse.Namespace], int]
+
+
+def _positive_int(text: str) -> int:
+    value = int(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {value}")
+    return value
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    from trainers import games, registry, run_dir
+    from trainers.config import load_config
+
+    config = load_config(args.config, args.set)
+    entry = registry.get_algo(config.algo.name)
+    if entry.check is not None:
+        try:
+            entry.check(config)
+        except ValueError as err:
+            raise ConfigError(str(err)) from err
+    games.check_game(config.game, config.seed)
+
+    path = run_dir.make_run_dir(config, args.run_dir)
+    print(f"mas train: run folder {path}", file=sys.stderr)
+    with run_dir.MetricsLogger(path, tensorboard=config.logging.tensorboard,
+                               log_every=config.logging.log_every) as logger:
+        entry.run(config, registry.RunContext(path, logger, workers=args.workers, address=args.address))
+        print(f"mas train: {logger.summary()} -> {path}", file=sys.stderr)
+    return 0
+
+
+def _not_implemented(name: str) -> Handler:
+    def handler(args: argparse.Namespace) -> int:
+        print(f"mas {name}: not implemented yet", file=sys.stderr)
+        return 2
+
+    return handler
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="mas", description="Modular multi-agent RL for RoboCup MSL games.")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("train", help="run an experiment config")
+    p.add_argument("config", metavar="CONFIG", help="experiment YAML, e.g. configs/pass3on1_random.yaml")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a config key (dotted path; value parsed as YAML); repeatable")
+    p.add_argument("--run-dir", metavar="DIR", help="run folder (default: <logging.root>/<game>__<experiment>__<seed>__<time>)")
+    p.add_argument("--workers", type=_positive_int, metavar="N", help="Ray workers (algorithms that use Ray)")
+    p.add_argument("--address", metavar="ADDR", help="Ray cluster address to join (default: local ray.init())")
+    p.set_defaults(handler=cmd_train)
+
+    p = sub.add_parser("eval", help="evaluate a finished run")
+    p.add_argument("run_dir", metavar="RUN_DIR")
+    p.set_defaults(handler=_not_implemented("eval"))
+
+    p = sub.add_parser("reproduce", help="reproduce one of the paper's figures or tables")
+    p.add_argument("name", metavar="NAME")
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--seeds", type=_positive_int, metavar="K")
+    p.set_defaults(handler=_not_implemented("reproduce"))
+
+    p = sub.add_parser("watch", help="render episodes of a run or a config")
+    p.add_argument("target", metavar="RUN_DIR|CONFIG")
+    p.add_argument("--out", metavar="FILE.gif")
+    p.set_defaults(handler=_not_implemented("watch"))
+
+    p = sub.add_parser("bench", help="run the speed benchmarks")
+    p.set_defaults(handler=_not_implemented("bench"))
+    return parser
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = build_parser().parse_args(argv)
+    try:
+        code = args.handler(args)
+    except ConfigError as err:
+        print(f"error: {err}", file=sys.stderr)
+        code = 2
+    except KeyboardInterrupt:
+        print("mas: interrupted", file=sys.stderr)
+        code = 130
+    if code:
+        raise SystemExit(code)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,42 @@
+"""The "100 % random" baseline: every deciding agent picks uniformly random actions.
+
+Episode k is played from ``env.reset(seed=config.seed + k)`` with actions seeded from
+``(config.seed, k)``, so the same seed gives the same ``metrics.jsonl`` (but for ``wall_s``).
+Runs in this process; ``--workers`` and ``--address`` are not used.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Literal
+
+from tqdm import tqdm
+
+from trainers.config import AlgoConfig, ExperimentConfig
+from trainers.games import make_env
+from trainers.registry import RunContext, register_algo
+from trainers.rollout import RandomPolicy, run_episode
+
+
+class RandomAlgoConfig(AlgoConfig):
+    """Uniformly random policy for every deciding agent (no parameters)."""
+
+    name: Literal["random"] = "random"
+
+
+def run(config: ExperimentConfig, ctx: RunContext) -> None:
+    env = make_env(config.game)
+    try:
+        with tqdm(total=config.trials, desc=f"{config.game.name} random", unit="trial") as bar:
+            for k in range(config.trials):
+                start = time.perf_counter()
+                result = run_episode(env, RandomPolicy(env, config.seed, k), seed=config.seed + k)
+                ctx.logger.write({"trial": k, **result.record(), "wall_s": time.perf_counter() - start})
+                bar.update()
+                bar.set_postfix(success=f"{ctx.logger.recent_rate():.0%}",
+                                eps=f"{ctx.logger.episodes_per_s():.1f}/s")
+    finally:
+        env.close()
+
+
+register_algo("random", RandomAlgoConfig, run)

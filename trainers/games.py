@@ -1,0 +1,42 @@
+"""The games a config can name, and how a trainer builds one.
+
+A game ``NAME`` is the PettingZoo ``ParallelEnv`` made by ``envs.NAME_v0.parallel_env(**options)``.
+The env validates its own options and raises ``ValueError`` naming a bad one; :func:`check_game`
+turns that into a :class:`~trainers.config.ConfigError` so ``mas train`` can exit 2 before it makes a
+run folder.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any, Literal, get_args
+
+if TYPE_CHECKING:  # pragma: no cover
+    from trainers.config import GameConfig
+
+GameName = Literal["pass3on1", "offense5on4"]
+"""Names of the registered games (the ``game.name`` of a config)."""
+
+GAME_MODULES: dict[str, str] = {name: f"envs.{name}_v0" for name in get_args(GameName)}
+
+
+def make_env(game: GameConfig, **extra: Any):
+    """Build the game's ``ParallelEnv`` from ``game.options`` (``extra``, e.g. ``render_mode``, wins)."""
+    module = importlib.import_module(GAME_MODULES[game.name])
+    return module.parallel_env(**{**game.options, **extra})
+
+
+def check_game(game: GameConfig, seed: int) -> None:
+    """Build and reset the env once; a bad option becomes a ``ConfigError`` naming ``game.options``."""
+    from trainers.config import ConfigError
+
+    try:
+        env = make_env(game)
+    except (ValueError, TypeError) as err:
+        raise ConfigError(f"game.options: {err}") from err
+    try:
+        env.reset(seed=seed)
+    except ValueError as err:
+        raise ConfigError(f"game.options: {err}") from err
+    finally:
+        env.close()
