@@ -73,13 +73,13 @@ class MetricsLogger:
         self.trials = 0
         self._recent: deque[str] = deque(maxlen=window)
         self._window = window
-        self._start = time.perf_counter()
         self._file = open(self.run_dir / "metrics.jsonl", "a", encoding="utf-8")
         self._writer = None
         if tensorboard:
             from torch.utils.tensorboard import SummaryWriter  # lazy: torch is slow to import
 
             self._writer = SummaryWriter(log_dir=str(self.run_dir))
+        self._start = time.perf_counter()
 
     def write(self, record: dict[str, Any]) -> None:
         _check_record(record)

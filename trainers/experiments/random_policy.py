@@ -33,8 +33,7 @@ def run(config: ExperimentConfig, ctx: RunContext) -> None:
                 result = run_episode(env, RandomPolicy(env, config.seed, k), seed=config.seed + k)
                 ctx.logger.write({"trial": k, **result.record(), "wall_s": time.perf_counter() - start})
                 bar.update()
-                bar.set_postfix(success=f"{ctx.logger.recent_rate():.0%}",
-                                eps=f"{ctx.logger.episodes_per_s():.1f}/s")
+                bar.set_postfix(success_50=f"{ctx.logger.recent_rate():.0%}")  # rate = episodes/s
     finally:
         env.close()
 
