@@ -1,0 +1,283 @@
+"""pymunk physics of an MSL field: omni-directional robots with a pinball-like kicker, a ball, goals.
+
+One `World` owns one `pymunk.Space`, rebuilt on every `reset` so an episode never inherits contact
+caches from the previous one (that keeps seeded episodes bit-for-bit reproducible).
+
+Robots are dynamic discs commanded by (xd, yd, wd) in their own frame. Commands are clipped to the
+speed limits and reached under acceleration limits; collisions between robots, ball, goal frames and
+the carpet walls are resolved by pymunk. The ball rolls with a constant rolling deceleration.
+
+Each robot's ball device has three modes per frame (`BALL_*`):
+  - `BALL_FREE`: the ball bounces off the robot;
+  - `BALL_KICK`: the kicker is armed and fires whenever the ball is inside the kick region in front
+    of the robot (the paper's automatic pinball-like kicker), then recharges for `kick_cooldown` s;
+  - `BALL_HOLD`: the ball-handling device traps the ball in the kick region and carries it (used to
+    receive and to dribble).
+
+The hot loop reads and writes all bodies at once through `pymunk.batch` instead of per-body
+properties: per-body Vec2d access costs ~3 µs each, the batch call ~3 µs for the whole scene.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+import pymunk
+import pymunk.batch as pb
+
+from envs.field import FieldSpec
+
+BALL_FREE, BALL_KICK, BALL_HOLD = 0, 1, 2
+
+_ROBOT, _BALL, _KICK, _WALL = 1, 2, 3, 4
+_STATE_FIELDS = pb.BodyFields.ANGLE | pb.BodyFields.POSITION | pb.BodyFields.VELOCITY | pb.BodyFields.ANGULAR_VELOCITY
+_VEL_FIELDS = pb.BodyFields.VELOCITY | pb.BodyFields.ANGULAR_VELOCITY
+
+
+@dataclass(frozen=True)
+class PhysicsParams:
+    """Physical constants of robots, ball and simulation (SI units)."""
+
+    frame_dt: float = 1.0 / 30.0  # one control frame = one camera frame (33 ms)
+    substeps: int = 2  # pymunk steps per frame; 2 keeps a 6 m/s ball from tunnelling a robot
+    robot_radius: float = 0.25
+    robot_mass: float = 20.0
+    max_speed: float = 1.5  # m/s, translation
+    max_turn: float = 4.0  # rad/s
+    max_accel: float = 3.0  # m/s^2
+    max_turn_accel: float = 12.0  # rad/s^2
+    ball_radius: float = 0.11
+    ball_mass: float = 0.45
+    ball_rolling_decel: float = 0.45  # m/s^2, carpet rolling resistance
+    ball_elasticity: float = 0.55
+    kick_speed: float = 5.0  # m/s, ball speed right after a kick
+    kick_cooldown: float = 0.5  # s, kicker recharge time
+    kick_depth: float = 0.12  # kick region in front of the robot: depth ...
+    kick_half_width: float = 0.12  # ... and half width
+
+
+class World:
+    """Physics of `n_robots` robots and one ball on an MSL field."""
+
+    def __init__(self, n_robots: int, field: FieldSpec | None = None, params: PhysicsParams | None = None):
+        self.field = field or FieldSpec()
+        self.params = params or PhysicsParams()
+        self.n_robots = n_robots
+        n = n_robots + 1  # bodies: robots 0..n-1, then the ball
+        # State mirrors of the pymunk bodies, refreshed after every frame.
+        # One (n, 6) array in pymunk.batch's layout; the named mirrors are views into it.
+        self._state = np.zeros((n, 6))
+        self.angle = self._state[:, 0]
+        self.pos = self._state[:, 1:3]
+        self.vel = self._state[:, 3:5]
+        self.spin = self._state[:, 5]
+        self._state_buf = pb.Buffer()
+        self._cmd = np.zeros((n, 3))  # (vx, vy, w) written to pymunk each frame; sized in reset
+        self._cmd_buf = pb.Buffer()
+        self.cooldown = np.zeros(n_robots)
+        self.frame = 0
+        self.space: pymunk.Space | None = None
+        # Per-frame events, cleared at the start of every frame.
+        self.touched: set[int] = set()  # robots whose body touched the ball
+        self.in_region: set[int] = set()  # robots with the ball inside their kick region
+        self.kicked_by = -1  # robot that kicked this frame, or -1
+        self.last_touch = -1  # last robot that touched, held or kicked the ball (persists)
+
+    # ----------------------------------------------------------------------------------- set-up
+    def reset(self, robot_poses: np.ndarray, ball_pos, ball_vel=(0.0, 0.0)) -> None:
+        """Rebuild the space with robots at `robot_poses` (n × (x, y, heading)) and the ball at `ball_pos`."""
+        robot_poses = np.asarray(robot_poses, dtype=float)
+        if robot_poses.shape != (self.n_robots, 3):
+            raise ValueError(f"robot_poses must have shape ({self.n_robots}, 3), got {robot_poses.shape}")
+        p, f = self.params, self.field
+        space = pymunk.Space()
+        space.iterations = 10
+        self._shape_robot: dict[pymunk.Shape, int] = {}
+        for i, (x, y, th) in enumerate(robot_poses):
+            body = pymunk.Body(p.robot_mass, pymunk.moment_for_circle(p.robot_mass, 0, p.robot_radius))
+            body.position = (float(x), float(y))
+            body.angle = float(th)
+            disc = pymunk.Circle(body, p.robot_radius)
+            disc.collision_type, disc.elasticity, disc.friction = _ROBOT, 0.3, 0.4
+            r, d, w = p.robot_radius, p.kick_depth, p.kick_half_width
+            region = pymunk.Poly(body, [(r - 0.02, -w), (r + d, -w), (r + d, w), (r - 0.02, w)])
+            region.sensor, region.collision_type = True, _KICK
+            space.add(body, disc, region)
+            self._shape_robot[disc] = i
+            self._shape_robot[region] = i
+        ball = pymunk.Body(p.ball_mass, pymunk.moment_for_circle(p.ball_mass, 0, p.ball_radius))
+        ball.position = (float(ball_pos[0]), float(ball_pos[1]))
+        ball.velocity = (float(ball_vel[0]), float(ball_vel[1]))
+        ball_shape = pymunk.Circle(ball, p.ball_radius)
+        ball_shape.collision_type, ball_shape.elasticity, ball_shape.friction = _BALL, p.ball_elasticity, 0.2
+        space.add(ball, ball_shape)
+        self._ball = ball
+        self._add_walls(space)
+        space.on_collision(_ROBOT, _BALL, begin=self._on_touch)
+        space.on_collision(_KICK, _BALL, pre_solve=self._on_region)
+        self.space = space
+        self._check_body_order()
+        self.cooldown[:] = 0.0
+        self.kicked_recently = False
+        self._out = [0.0] * (3 * (self.n_robots + 1))
+        self.frame = 0
+        self.last_touch = -1
+        self.touched, self.in_region, self.kicked_by = set(), set(), -1
+        self._read_state()
+
+    def _add_walls(self, space: pymunk.Space) -> None:
+        f = self.field
+        hx, hy = f.half_length, f.half_width
+        cx, cy = hx + f.margin, hy + f.margin
+        segs = [((-cx, -cy), (cx, -cy)), ((cx, -cy), (cx, cy)), ((cx, cy), (-cx, cy)), ((-cx, cy), (-cx, -cy))]
+        gw, gd = f.goal_width / 2.0, f.goal_depth
+        for s in (-1, 1):  # goal frames: two side nets and the back net
+            segs += [((s * hx, gw), (s * (hx + gd), gw)), ((s * hx, -gw), (s * (hx + gd), -gw)),
+                     ((s * (hx + gd), -gw), (s * (hx + gd), gw))]
+        for a, b in segs:
+            seg = pymunk.Segment(space.static_body, a, b, 0.02)
+            seg.collision_type, seg.elasticity, seg.friction = _WALL, 0.4, 0.5
+            space.add(seg)
+
+    def _check_body_order(self) -> None:
+        # pymunk.batch walks bodies in native order: robots, then the ball, then the static body
+        # that holds the walls. The mirrors rely on the first n + 1 being robots and ball.
+        ids = pb.Buffer()
+        pb.get_space_bodies(self.space, pb.BodyFields.BODY_ID, ids)
+        got = list(np.frombuffer(ids.int_buf(), dtype=np.intp))
+        want = [b.id for b in self.space.bodies]
+        if got[: len(want)] != want or len(want) != self.n_robots + 1:
+            raise RuntimeError("pymunk body order differs from insertion order")
+        self._cmd = np.zeros((len(got), 3))  # trailing static rows stay zero
+        self._cmd_buf = pb.Buffer()
+        self._cmd_buf.set_float_buf(self._cmd)
+
+    # ------------------------------------------------------------------------- collision events
+    def _on_touch(self, arbiter: pymunk.Arbiter, space, data) -> None:
+        robot_shape = arbiter.shapes[0] if arbiter.shapes[0].collision_type == _ROBOT else arbiter.shapes[1]
+        i = self._shape_robot[robot_shape]
+        self.touched.add(i)
+        self.last_touch = i
+
+    def _on_region(self, arbiter: pymunk.Arbiter, space, data) -> None:
+        region = arbiter.shapes[0] if arbiter.shapes[0].collision_type == _KICK else arbiter.shapes[1]
+        self.in_region.add(self._shape_robot[region])
+
+    # ------------------------------------------------------------------------------- simulation
+    def _read_state(self) -> None:
+        buf = self._state_buf
+        buf.clear()
+        pb.get_space_bodies(self.space, _STATE_FIELDS, buf)
+        s = np.frombuffer(buf.float_buf(), dtype=np.float64)
+        self._state.flat[:] = s[: self._state.size]
+        self.s = self._state.tolist()  # plain floats for the per-robot loops
+
+    def step(self, commands: np.ndarray, ball_modes: np.ndarray) -> None:
+        """Advance one control frame.
+
+        commands: (n_robots, 3) desired (xd, yd, wd) in each robot's own frame; clipped to the limits.
+        ball_modes: (n_robots,) `BALL_FREE`, `BALL_KICK` or `BALL_HOLD` per robot for this frame.
+        Both may be lists or arrays; lists of floats are fastest.
+        """
+        p = self.params
+        n = self.n_robots
+        dt = p.frame_dt
+        self.touched, self.in_region, self.kicked_by = set(), set(), -1
+        # Plain-float loop: for a handful of robots it is several times faster than numpy.
+        st, out = self.s, self._out
+        vmax, acc, wmax, wacc = p.max_speed, p.max_accel * dt, p.max_turn, p.max_turn_accel * dt
+        for i in range(n):
+            th, _, _, cvx, cvy, cw = st[i]
+            xd, yd, wd = commands[i]
+            sp = math.hypot(xd, yd)
+            if sp > vmax:
+                xd, yd = xd * vmax / sp, yd * vmax / sp
+            c, si = math.cos(th), math.sin(th)
+            dvx, dvy = c * xd - si * yd - cvx, si * xd + c * yd - cvy
+            dv = math.hypot(dvx, dvy)
+            if dv > acc:
+                dvx, dvy = dvx * acc / dv, dvy * acc / dv
+            wd = min(max(wd, -wmax), wmax) - cw
+            wd = min(max(wd, -wacc), wacc)
+            j = 3 * i
+            out[j], out[j + 1], out[j + 2] = cvx + dvx, cvy + dvy, cw + wd
+        # Ball: constant rolling deceleration until it stops.
+        _, _, _, bvx, bvy, bw = st[n]
+        bs = math.hypot(bvx, bvy)
+        k = max(0.0, bs - p.ball_rolling_decel * dt) / bs if bs > 1e-9 else 0.0
+        j = 3 * n
+        out[j], out[j + 1], out[j + 2] = bvx * k, bvy * k, bw * 0.9
+        self._cmd.flat[: len(out)] = out
+        pb.set_space_bodies(self.space, _VEL_FIELDS, self._cmd_buf)
+        sub = dt / p.substeps
+        for _ in range(p.substeps):
+            self.space.step(sub)
+        self.frame += 1
+        if self.kicked_recently:
+            np.maximum(self.cooldown - dt, 0.0, out=self.cooldown)
+            self.kicked_recently = bool(self.cooldown.any())
+        self._read_state()
+        if self.in_region:
+            self._ball_device(ball_modes)
+
+    def _ball_device(self, modes: np.ndarray) -> None:
+        """Kick or hold the ball for robots that have it in their kick region (lowest index wins)."""
+        p, n = self.params, self.n_robots
+        ball = self._ball
+        for i in sorted(self.in_region):
+            mode = modes[i]
+            if mode == BALL_KICK and self.cooldown[i] <= 0.0:
+                th = float(self.angle[i])
+                heading = np.array((math.cos(th), math.sin(th)))
+                # The kick adds to the robot's own forward motion, like a real plunger.
+                speed = p.kick_speed + max(0.0, float(self.vel[i] @ heading))
+                ball.velocity = (float(heading[0] * speed), float(heading[1] * speed))
+                self.cooldown[i] = p.kick_cooldown
+                self.kicked_recently = True
+                self.kicked_by = self.last_touch = i
+                self.vel[n] = heading * speed
+                self.s[n][3:5] = self.vel[n].tolist()
+                return
+            if mode == BALL_HOLD:
+                th = self.angle[i]
+                r = p.robot_radius + p.ball_radius + 0.01
+                front = self.pos[i] + r * np.array((math.cos(th), math.sin(th)))
+                ball.position = (float(front[0]), float(front[1]))
+                ball.velocity = (float(self.vel[i, 0]), float(self.vel[i, 1]))
+                self.pos[n] = front
+                self.vel[n] = self.vel[i]
+                self.s[n][1:5] = self._state[n, 1:5].tolist()
+                self.last_touch = i
+                return
+
+    # ------------------------------------------------------------------------------ read-outs
+    @property
+    def ball_pos(self) -> np.ndarray:
+        return self.pos[self.n_robots]
+
+    @property
+    def ball_vel(self) -> np.ndarray:
+        return self.vel[self.n_robots]
+
+    @property
+    def time(self) -> float:
+        return self.frame * self.params.frame_dt
+
+    def ball_goal(self) -> int:
+        """+1 if the ball is in the blue goal, -1 in the yellow goal, 0 otherwise."""
+        b = self.s[self.n_robots]
+        return self.field.in_goal(b[1], b[2])
+
+    def ball_out(self) -> bool:
+        """True if the ball has fully crossed a touch or goal line outside the goal mouth."""
+        _, x, y, *_ = self.s[self.n_robots]
+        f, r = self.field, self.params.ball_radius
+        return (abs(x) > f.half_length + r or abs(y) > f.half_width + r) and self.ball_goal() == 0
+
+    def state_vector(self) -> np.ndarray:
+        """Global state: per robot (x, y, heading, vx, vy, w), then ball (x, y, vx, vy), float32."""
+        n = self.n_robots
+        robots = np.column_stack((self.pos[:n], self.angle[:n], self.vel[:n], self.spin[:n]))
+        return np.concatenate((robots.ravel(), self.pos[n], self.vel[n])).astype(np.float32)
