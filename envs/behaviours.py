@@ -102,7 +102,7 @@ def turn_around_ball(world: World, i: int, direction: int, radius: float = 0.55,
     return go_to(world, i, gx, gy, math.atan2(by - y, bx - x))
 
 
-def block_pass_way(world: World, i: int, rx: float, ry: float, fraction: float = 0.45) -> Command:
+def block_pass_way(world: World, i: int, rx: float, ry: float, fraction: float = 0.35) -> Command:
     """Stand on the pass line from the ball to a receiver at (rx, ry), `fraction` of the way along."""
     bx, by = xy(world, world.n_robots)
     gx, gy = bx + fraction * (rx - bx), by + fraction * (ry - by)

@@ -1,8 +1,8 @@
 """The 3-on-1 passing game of the paper (§2–3, Fig. 2): a passer, two receivers, one interceptor.
 
 Scene (metres, field frame of `envs.field`): the ball lies at the centre spot; the passer stands
-0.8 m behind it facing +x; the left receiver at (3.0, +2.5), the right receiver at (3.0, -2.5) ("left"
-and "right" as the passer sees them facing +x); the interceptor at (2.2, 0) facing the ball. Every
+1.2 m behind it facing +x; the left receiver at (3.0, +2.5), the right receiver at (3.0, -2.5) ("left"
+and "right" as the passer sees them facing +x); the interceptor at (1.8, 0) facing the ball. Every
 reset perturbs positions by up to `start_noise` m and headings by up to 0.2 rad.
 
 Agents
@@ -44,7 +44,8 @@ End: success when the ball, after the passer's kick, reaches a receiver's kick r
 Info per agent: "frames" (physics frames the step advanced), "passes" (1 after the kick), "outcome"
     (at the end), "side" (the scripted interceptor's side this trial), "trial" (the trial counter).
 Reset options: {"trial": k} sets the trial counter (for the schedule); {"side": "left"|"right"}
-    forces the scripted side for this trial.
+    forces the scripted side for this trial. Other reset keys are ignored (PettingZoo's API test
+    passes arbitrary ones); construction options, by contrast, are all checked.
 """
 
 from __future__ import annotations
@@ -63,7 +64,7 @@ from envs.soccer_env import SoccerParallelEnv
 from envs.world import BALL_HOLD, BALL_KICK, World
 
 PASSER, INTERCEPTOR, LEFT, RIGHT = 0, 1, 2, 3
-HOME = {PASSER: (-0.8, 0.0, 0.0), INTERCEPTOR: (2.2, 0.0, math.pi), LEFT: (3.0, 2.5, -2.4), RIGHT: (3.0, -2.5, 2.4)}
+HOME = {PASSER: (-1.2, 0.0, 0.0), INTERCEPTOR: (1.8, 0.0, math.pi), LEFT: (3.0, 2.5, -2.4), RIGHT: (3.0, -2.5, 2.4)}
 
 
 @dataclass(frozen=True)
@@ -114,9 +115,6 @@ class Pass3on1Env(SoccerParallelEnv):
 
     # ----------------------------------------------------------------------------- episode
     def _reset_scene(self, options: dict) -> None:
-        unknown = set(options) - {"trial", "side"}
-        if unknown:
-            raise ValueError(f"unknown reset option(s): {sorted(unknown)}")
         self.trial = int(options["trial"]) if "trial" in options else self.trial + 1
         rng = self._np_random
         mode = self.opt.interceptor
