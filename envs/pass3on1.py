@@ -3,7 +3,7 @@
 Scene (metres, field frame of `envs.field`): the ball lies at the centre spot; the passer stands
 1.2 m behind it facing +x; the left receiver at (3.0, +2.5), the right receiver at (3.0, -2.5) ("left"
 and "right" as the passer sees them facing +x); the interceptor at (1.8, 0) facing the ball. Every
-reset perturbs positions by up to `start_noise` m and headings by up to 0.2 rad.
+reset perturbs positions by up to `start_noise` m and headings by up to `start_heading_noise` rad.
 
 Agents
     passer_0       learns (always).
@@ -64,6 +64,15 @@ from envs.soccer_env import SoccerParallelEnv
 from envs.world import BALL_HOLD, BALL_KICK, World
 
 PASSER, INTERCEPTOR, LEFT, RIGHT = 0, 1, 2, 3
+# Names of the observation entries, index by index (the docstring above documents them).
+OBS_NAMES = {
+    "passer_0": ("ball_visible", "ball_u", "ball_v", "ball_bearing", "ball_distance", "interceptor_bearing",
+                 "interceptor_distance", "left_bearing", "left_distance", "right_bearing", "right_distance",
+                 "speed_forward", "speed_left", "turn_rate", "kicker_ready"),
+    "interceptor_0": ("passer_visible", "passer_u", "passer_v", "ball_visible", "ball_u", "ball_v", "ball_bearing",
+                      "ball_distance", "passer_bearing", "passer_distance", "left_bearing", "left_distance",
+                      "right_bearing", "right_distance", "speed_forward", "speed_left", "turn_rate"),
+}
 HOME = {PASSER: (-1.2, 0.0, 0.0), INTERCEPTOR: (1.8, 0.0, math.pi), LEFT: (3.0, 2.5, -2.4), RIGHT: (3.0, -2.5, 2.4)}
 
 
@@ -78,6 +87,7 @@ class Pass3on1Options:
     primitive_speed: float = 0.8  # m/s of a non-zero primitive xd / yd
     primitive_turn: float = 1.5  # rad/s of a non-zero primitive wd
     start_noise: float = 0.2  # m of uniform noise on start positions
+    start_heading_noise: float = 0.2  # rad of uniform noise on start headings
     noise_image: float = 0.0  # sensor noise: std of image coordinates
     noise_bearing: float = 0.0  # std of omni bearings (rad)
     noise_distance: float = 0.0  # relative std of omni distances
@@ -104,7 +114,7 @@ class Pass3on1Env(SoccerParallelEnv):
                                SensorNoise(opt.noise_image, opt.noise_bearing, opt.noise_distance))
         self._noisy = self.sensors.noise.enabled
         self.colours = [MAGENTA, CYAN, GREY, GREY]
-        self._obs_size = {"passer_0": 15, "interceptor_0": 17}
+        self._obs_size = {agent: len(names) for agent, names in OBS_NAMES.items()}
         self._n_actions = {"passer_0": 27 if opt.passer_actions == "primitive" else 3,
                            "interceptor_0": 2 if opt.interceptor == "learning" else 1}
         self._decision_frames = opt.action_repeat if opt.passer_actions == "primitive" else opt.macro_frames
@@ -131,7 +141,7 @@ class Pass3on1Env(SoccerParallelEnv):
         poses = np.array([HOME[i] for i in range(4)])
         n = self.opt.start_noise
         poses[:, :2] += rng.uniform(-n, n, size=(4, 2))
-        poses[:, 2] += rng.uniform(-0.2, 0.2, size=4)
+        poses[:, 2] += rng.uniform(-self.opt.start_heading_noise, self.opt.start_heading_noise, size=4)
         self.world.reset(poses, (0.0, 0.0))
         self.homes = poses[:, :2].copy()
         self.kicked = False

@@ -129,3 +129,21 @@ def test_sensor_noise_changes_observations_but_not_physics():
     on, _ = noisy.reset(seed=4)
     assert not np.allclose(oc["passer_0"], on["passer_0"])
     np.testing.assert_allclose(oc["passer_0"], on["passer_0"], atol=0.6)
+
+
+def test_observation_names_match_the_documented_layout():
+    from envs.pass3on1 import OBS_NAMES
+
+    env = pass3on1_v0.parallel_env(start_noise=0.0, start_heading_noise=0.0)
+    obs, _ = env.reset(seed=0)
+    for agent, names in OBS_NAMES.items():
+        assert env.observation_space(agent).shape == (len(names),) == obs[agent].shape
+    p = dict(zip(OBS_NAMES["passer_0"], obs["passer_0"]))
+    # At the start the ball is straight ahead, 1.2 m away: image centre column, row set by the pinhole.
+    cam = env.sensors.normal_camera
+    v = (cam.pitch - math.atan2(cam.height, 1.2)) / (cam.vfov / 2)
+    assert p["ball_visible"] == 1.0 and abs(p["ball_u"]) < 1e-6 and p["ball_v"] == pytest.approx(v, abs=0.01)
+    assert p["ball_distance"] == pytest.approx(1.2, abs=0.01) and abs(p["ball_bearing"]) < 1e-6
+    assert p["left_bearing"] > 0 > p["right_bearing"]  # left receiver counter-clockwise of the heading
+    i = dict(zip(OBS_NAMES["interceptor_0"], obs["interceptor_0"]))
+    assert i["passer_distance"] == pytest.approx(3.0, abs=0.01) and i["passer_visible"] == 1.0
