@@ -82,9 +82,13 @@ def test_unfilled_subcommands_exit_2(in_tmp, capsys, argv):
     assert code == 2 and err.strip() == f"mas {argv[0]}: not implemented yet"
 
 
+# Macro actions for both players, so that random actions decide how an episode goes.
+ACTION_SENSITIVE = ["trials=3", "game.options.passer_actions=macro", "game.options.interceptor=learning"]
+
+
 def train(run_dir: Path, *overrides: str) -> list[dict]:
-    argv = ["train", PASS, "--run-dir", str(run_dir), "--set", "trials=3"]
-    for override in overrides:
+    argv = ["train", PASS, "--run-dir", str(run_dir)]
+    for override in ACTION_SENSITIVE + list(overrides):
         argv += ["--set", override]
     main(argv)
     return [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
@@ -103,7 +107,7 @@ def runs(tmp_path_factory):
 
 def test_train_writes_config_metrics_and_events(runs):
     run_dir, records = runs["a"]
-    assert load_config(run_dir / "config.yaml") == load_config(PASS, ["trials=3"])
+    assert load_config(run_dir / "config.yaml") == load_config(PASS, ACTION_SENSITIVE)
     assert [r["trial"] for r in records] == [0, 1, 2]
     for r in records:
         assert r["outcome"] in OUTCOMES and isinstance(r["passes"], int) and r["passes"] >= 0
@@ -200,3 +204,11 @@ def test_logger_appends_and_flushes_each_record(tmp_path):
                 logger.write(bad)
         with pytest.raises(ValueError, match="must start with"):
             logger.scalar("success", 1.0, 0)
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in (ROOT / "configs").glob("*_random.yaml")))
+def test_every_random_config_trains(tmp_path, name):
+    main(["train", str(ROOT / "configs" / name), "--run-dir", str(tmp_path), "--set", "trials=2",
+          "--set", "logging.tensorboard=false"])
+    lines = (tmp_path / "metrics.jsonl").read_text().splitlines()
+    assert [json.loads(line)["trial"] for line in lines] == [0, 1]
