@@ -1,0 +1,209 @@
+"""Tabular forward model: counts-based estimate of P(s'|s,a), R(s,a) and the mean duration tau(s,a).
+
+This is the "learning component that models the world" of a learning module (paper §2.2).
+
+Storage.  n(s,a), the reward sum and the duration sum are dense ``[S, A]`` float arrays (a few
+thousand states x 27 actions is ~1 MB each).  Next-state counts are *sparse*: a dict per visited
+(s,a), keyed by the flat index ``sa = s * A + a``, mapping s' -> count.  A dense ``[S, A, S]`` table
+would be ~3 GB at 5000 states x 27 actions, while each (s,a) of a discretised game reaches only a
+handful of successors.  A reverse index s' -> {sa} (the predecessors) is kept for prioritized
+sweeping.  ``update`` is O(1): three array increments and two dict operations.  Counts are floats
+so that soft (responsibility-weighted) updates and merges add exactly.
+
+Terminal transitions.  ``done=True`` sends the transition to one extra absorbing state with index
+``terminal == n_states`` (its value is 0 in the planner); the s' given with a terminal transition
+is ignored.  P(terminal|s,a) is therefore the estimated episode-end probability.
+
+Prior.  ``prob`` is the posterior mean under a symmetric Dirichlet prior with total pseudo-count
+``prior`` spread uniformly over the S + 1 outcomes:
+
+    P(s'|s,a) = (c(s,a,s') + prior / (S + 1)) / (n(s,a) + prior)
+
+so an unvisited (s,a) predicts uniformly.  Uniform rather than self-loop: module selection compares
+likelihoods, and a self-loop prior would hand a high likelihood to the "nothing changed" transitions
+that dominate 33 ms steps, letting an untrained module win the gate.  A uniform prior penalises
+every ignorant module equally (log 1/(S+1)), so the gate is decided by evidence, and a module that
+has seen (s,a) often but never s' is (correctly) penalised more than an ignorant one.
+The planner uses the counts only (maximum likelihood) - see ``mas.planner``.
+
+Prediction error of one transition is ``1 - P(s'|s,a)`` (in [0, 1], readable in logs); the
+selection signal is the log-likelihood.
+"""
+from __future__ import annotations
+
+import math
+from typing import Iterable, NamedTuple
+
+import numpy as np
+
+from mas._snapshot import check_index, expect
+
+
+class Transition(NamedTuple):
+    """One experienced transition; ``tau`` is its duration (frames or seconds, > 0)."""
+
+    s: int
+    a: int
+    r: float = 0.0
+    s2: int = 0
+    tau: float = 1.0
+    done: bool = False
+
+
+class ForwardModel:
+    """Counts-based tabular model of one situation (one regime of the other agents' behaviour)."""
+
+    KIND = "ForwardModel"
+
+    def __init__(self, n_states: int, n_actions: int, prior: float = 1.0):
+        if n_states < 1 or n_actions < 1:
+            raise ValueError(f"need n_states >= 1 and n_actions >= 1, got {n_states}, {n_actions}")
+        if not prior > 0:
+            raise ValueError(f"prior must be > 0 (a zero prior gives log-likelihood -inf), got {prior}")
+        self.n_states = int(n_states)
+        self.n_actions = int(n_actions)
+        self.terminal = self.n_states
+        self.prior = float(prior)
+        self._prior_each = self.prior / (self.n_states + 1)
+        self.n = np.zeros((self.n_states, self.n_actions))
+        self.r_sum = np.zeros((self.n_states, self.n_actions))
+        self.tau_sum = np.zeros((self.n_states, self.n_actions))
+        self._next: dict[int, dict[int, float]] = {}
+        self._preds: dict[int, set[int]] = {}
+        self.total = 0.0
+
+    # ------------------------------------------------------------------ learning
+    def update(self, s, a, r, s2, tau=1.0, done=False, weight=1.0) -> int:
+        """Add one (weighted) transition; returns its flat index ``sa`` for the planner."""
+        s = check_index(s, self.n_states, "s")
+        a = check_index(a, self.n_actions, "a")
+        key = self.terminal if done else check_index(s2, self.n_states, "s2")
+        if not tau > 0 or not weight > 0:
+            raise ValueError(f"tau and weight must be > 0, got tau={tau}, weight={weight}")
+        self.n[s, a] += weight
+        self.r_sum[s, a] += weight * r
+        self.tau_sum[s, a] += weight * tau
+        sa = s * self.n_actions + a
+        self._add_count(sa, key, weight)
+        self.total += weight
+        return sa
+
+    def _add_count(self, sa: int, s2: int, count: float) -> None:
+        row = self._next.get(sa)
+        if row is None:
+            row = self._next[sa] = {}
+        if s2 in row:
+            row[s2] += count
+        else:
+            row[s2] = count
+            self._preds.setdefault(s2, set()).add(sa)
+
+    # ---------------------------------------------------------------- prediction
+    def visits(self, s: int, a: int) -> float:
+        return float(self.n[s, a])
+
+    def prob(self, s: int, a: int, s2: int, done: bool = False) -> float:
+        """Posterior-mean P(s'|s,a); ``done=True`` (or ``s2 == terminal``) asks for the terminal."""
+        row = self._next.get(s * self.n_actions + a)
+        c = 0.0 if row is None else row.get(self.terminal if done else s2, 0.0)
+        return (c + self._prior_each) / (float(self.n[s, a]) + self.prior)
+
+    def log_prob(self, s: int, a: int, s2: int, done: bool = False) -> float:
+        return math.log(self.prob(s, a, s2, done))
+
+    def prediction_error(self, s: int, a: int, s2: int, done: bool = False) -> float:
+        """``1 - P(s'|s,a)``: 0 for a certain prediction, near 1 for a surprising one."""
+        return 1.0 - self.prob(s, a, s2, done)
+
+    def log_likelihood(self, transitions: Iterable) -> float:
+        """Sum of log P(s'|s,a) over (s, a, r, s2, tau, done) tuples or ``Transition``s."""
+        return sum(self.log_prob(t[0], t[1], t[3], t[5]) for t in transitions)
+
+    def distribution(self, s: int, a: int) -> np.ndarray:
+        """Dense posterior-mean vector over the S + 1 outcomes (index S = terminal)."""
+        p = np.full(self.n_states + 1, self._prior_each)
+        for s2, c in self._next.get(s * self.n_actions + a, {}).items():
+            p[s2] += c
+        return p / (float(self.n[s, a]) + self.prior)
+
+    def reward(self, s: int, a: int) -> float:
+        """Mean reward of (s,a); 0 when unvisited."""
+        n = float(self.n[s, a])
+        return float(self.r_sum[s, a]) / n if n > 0 else 0.0
+
+    def duration(self, s: int, a: int) -> float:
+        """Mean duration tau(s,a); 1 when unvisited."""
+        n = float(self.n[s, a])
+        return float(self.tau_sum[s, a]) / n if n > 0 else 1.0
+
+    def successors(self, sa: int) -> dict[int, float]:
+        """Next-state counts of flat index ``sa`` (the live dict: do not modify)."""
+        return self._next.get(sa, {})
+
+    def predecessors(self, s2: int) -> set[int]:
+        """Flat indices ``sa`` that have led to ``s2`` at least once (the live set)."""
+        return self._preds.get(s2, set())
+
+    def triplets(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """All next-state counts as COO arrays ``(sa, s2, count)``, sorted by (sa, s2)."""
+        sa, s2, c = [], [], []
+        for k in sorted(self._next):
+            row = self._next[k]
+            for x in sorted(row):
+                sa.append(k)
+                s2.append(x)
+                c.append(row[x])
+        return (np.asarray(sa, dtype=np.int64), np.asarray(s2, dtype=np.int64),
+                np.asarray(c, dtype=np.float64))
+
+    def cross_log_likelihood(self, snapshot: dict) -> float:
+        """Mean log P(s'|s,a) of another model's counts under this model (``-inf`` if it has none).
+
+        Used to pair up modules of two agents whose modules were assigned independently.
+        """
+        expect(snapshot, self.KIND, n_states=self.n_states, n_actions=self.n_actions)
+        counts = snapshot["next_count"]
+        if counts.size == 0 or counts.sum() <= 0:
+            return -math.inf
+        total = 0.0
+        for sa, s2, c in zip(snapshot["next_sa"].tolist(), snapshot["next_s2"].tolist(), counts.tolist()):
+            total += c * self.log_prob(*divmod(sa, self.n_actions), s2)
+        return total / float(counts.sum())
+
+    # ----------------------------------------------------------------- snapshots
+    def export(self) -> dict:
+        sa, s2, c = self.triplets()
+        return {"kind": self.KIND, "n_states": self.n_states, "n_actions": self.n_actions,
+                "prior": self.prior, "total": self.total, "n": self.n.copy(),
+                "r_sum": self.r_sum.copy(), "tau_sum": self.tau_sum.copy(),
+                "next_sa": sa, "next_s2": s2, "next_count": c}
+
+    @classmethod
+    def from_snapshot(cls, snapshot: dict) -> "ForwardModel":
+        expect(snapshot, cls.KIND)
+        model = cls(snapshot["n_states"], snapshot["n_actions"], snapshot["prior"])
+        model.merge(snapshot)
+        return model
+
+    def merge(self, other_snapshot: dict) -> None:
+        """Add another model's counts, reward sums and duration sums to this one.
+
+        Counts are sufficient statistics, so the merge equals having seen both experience streams
+        (up to float rounding of the sums).  This model keeps its own ``prior``.
+        """
+        snap = expect(other_snapshot, self.KIND, n_states=self.n_states, n_actions=self.n_actions)
+        shape = (self.n_states, self.n_actions)
+        for name in ("n", "r_sum", "tau_sum"):
+            if np.shape(snap[name]) != shape:
+                raise ValueError(f"{self.KIND} snapshot field {name} has shape {np.shape(snap[name])}")
+        sas, s2s, cs = snap["next_sa"], snap["next_s2"], snap["next_count"]
+        if not len(sas) == len(s2s) == len(cs):
+            raise ValueError(f"{self.KIND} snapshot next_* arrays differ in length")
+        if len(sas) and (sas.min() < 0 or sas.max() >= self.n.size or s2s.min() < 0 or s2s.max() > self.terminal):
+            raise ValueError(f"{self.KIND} snapshot next_* indices out of range")
+        self.n += snap["n"]
+        self.r_sum += snap["r_sum"]
+        self.tau_sum += snap["tau_sum"]
+        for sa, s2, c in zip(sas.tolist(), s2s.tolist(), cs.tolist()):
+            self._add_count(sa, s2, c)
+        self.total += float(snap["total"])

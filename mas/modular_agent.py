@@ -1,0 +1,239 @@
+"""The modular learning agent of the paper (§2.2, Figs. 3-4): several learning modules and a gate.
+
+Per transition (``observe``):
+1. every module scores it predictively (log P_k(s'|s,a) before learning it) into the window;
+2. the gate selects the module that best predicts the window (``mas.selection``): hard argmax, or
+   soft MOSAIC responsibilities;
+3. only the selected module learns it (soft mode: every module with responsibility >= a minimum,
+   with the responsibility as the count weight) and re-plans incrementally.
+
+Module assignment rule (a new module for a new situation).  The window *fit* of the selected
+module is its mean predictive log-likelihood over the window entries whose (s,a) it had visited at
+least ``min_visits`` times (at least half the window must be such entries, else there is no
+verdict).  A transition is *unexplained* when fit < log(spawn_threshold), i.e. the geometric-mean
+probability the best module gives to what happened is below ``spawn_threshold``.  After
+``patience`` consecutive unexplained transitions a new module is created, trained on exactly those
+transitions (they were held back from the old module, so it is not contaminated by the new
+regime) and selected for the next ``spawn_lock`` transitions so it can gather experience before it
+must compete.  A streak broken by an explained transition releases the held transitions to the
+selected module.  Spawning is allowed only while ``n_modules < max_modules``, no restriction is
+active, and *every* existing module has learned at least ``min_experience`` transitions: early in
+learning all models predict badly, and the paper (§2.5) shows that assigning modules then yields
+inconsistent selection.  A monolithic agent is ``max_modules=1``.
+
+``restrict`` limits which modules the gate may pick (Table 1: a player fixed to LM0, LM1 or both);
+``learning = False`` keeps selection running but freezes the tables (evaluation).
+"""
+from __future__ import annotations
+
+import math
+
+from mas._snapshot import check_index, expect
+from mas.forward_model import Transition
+from mas.matching import match_modules
+from mas.module import LearningModule
+from mas.planner import greedy_index
+from mas.selection import ReliabilityWindow, choose, score_transition
+
+_STATE = ("selected", "allowed", "learning", "streak", "lock", "steps", "spawn_steps",
+          "last_prediction_error", "resp")
+
+
+class ModularAgent:
+    """Learning modules + reliability gate + automatic module assignment."""
+
+    KIND = "ModularAgent"
+
+    def __init__(self, n_states: int, n_actions: int, max_modules: int = 1, window: int = 10, *,
+                 selection: str = "hard", temperature: float = 1.0, spawn_threshold: float = 0.1,
+                 patience: int = 10, min_experience: float = 100.0, min_visits: float = 2.0,
+                 spawn_lock: int | None = None, soft_min_weight: float = 0.01, **module_kwargs):
+        if selection not in ("hard", "soft"):
+            raise ValueError(f"selection must be 'hard' or 'soft', got {selection!r}")
+        if max_modules < 1 or patience < 1 or not temperature > 0 or not 0 < spawn_threshold < 1:
+            raise ValueError("need max_modules >= 1, patience >= 1, temperature > 0, 0 < spawn_threshold < 1")
+        self.n_states, self.n_actions = int(n_states), int(n_actions)
+        self.max_modules, self.selection, self.temperature = int(max_modules), selection, float(temperature)
+        self.spawn_threshold, self.patience = float(spawn_threshold), int(patience)
+        self.min_experience, self.min_visits = float(min_experience), float(min_visits)
+        self.spawn_lock = int(window if spawn_lock is None else spawn_lock)
+        self.soft_min_weight = float(soft_min_weight)
+        self.module_kwargs = dict(module_kwargs)
+        self._config = dict(max_modules=self.max_modules, window=int(window), selection=selection,
+                            temperature=self.temperature, spawn_threshold=self.spawn_threshold,
+                            patience=self.patience, min_experience=self.min_experience,
+                            min_visits=self.min_visits, spawn_lock=self.spawn_lock,
+                            soft_min_weight=self.soft_min_weight, **self.module_kwargs)
+        self._log_threshold = math.log(self.spawn_threshold)
+        self._min_known = (int(window) + 1) // 2
+        self.modules: list[LearningModule] = [self._new_module()]
+        self._window = ReliabilityWindow(window)
+        self._window.rescore(0, self.modules[0], self.min_visits)
+        self.selected, self.allowed, self.learning = 0, None, True
+        self.streak, self.lock, self.steps = 0, 0, 0
+        self.spawn_steps: list[int] = []          # step counts at which modules were assigned
+        self.last_prediction_error = math.nan     # 1 - P(s'|s,a) under the module that acted
+        self.resp = [1.0]
+        self._pending: list[Transition] = []
+
+    def _new_module(self) -> LearningModule:
+        return LearningModule(self.n_states, self.n_actions, **self.module_kwargs)
+
+    # ------------------------------------------------------------- queries
+    @property
+    def n_modules(self) -> int:
+        return len(self.modules)
+
+    def reliabilities(self) -> list[float]:
+        """Per module: geometric-mean predictive likelihood of the window's transitions (0 if empty)."""
+        return self._window.reliabilities()
+
+    def scores(self) -> list[float]:
+        """Per module: window log-likelihood (the gate signal)."""
+        return self._window.scores()
+
+    def responsibilities(self) -> list[float]:
+        return list(self.resp)
+
+    # -------------------------------------------------------------- acting
+    def act(self, s: int, epsilon: float = 0.0, rng=None) -> int:
+        """Epsilon-greedy action of the selected module (soft: on the responsibility-mixed Q)."""
+        s = check_index(s, self.n_states, "s")
+        if self.selection == "hard" or self.lock > 0:
+            return self.modules[self.selected].act(s, epsilon, rng)
+        if epsilon > 0 and rng.random() < epsilon:
+            return int(rng.integers(self.n_actions))
+        rows = [(w, m.planner.q_values(s)) for w, m in zip(self.resp, self.modules) if w > 0]
+        if len(rows) == 1:
+            return greedy_index(rows[0][1], rng)
+        mixed = [sum(w * row[a] for w, row in rows) for a in range(self.n_actions)]
+        return greedy_index(mixed, rng)
+
+    # ------------------------------------------------------------ learning
+    def observe(self, s, a, r, s2, tau: float = 1.0, done: bool = False) -> int:
+        """Score, select, learn one transition; returns the selected module index."""
+        t = Transition(check_index(s, self.n_states, "s"), check_index(a, self.n_actions, "a"),
+                       float(r), int(s2), float(tau), bool(done))
+        entries = [score_transition(m, t, self.min_visits) for m in self.modules]
+        self.last_prediction_error = 1.0 - math.exp(entries[self.selected][0])
+        self._window.push(t, entries)
+        self._select()
+        if self.learning:
+            self._learn(t)
+        self.steps += 1
+        return self.selected
+
+    def _candidates(self) -> list[int]:
+        return self.allowed if self.allowed is not None else list(range(len(self.modules)))
+
+    def _select(self) -> None:
+        if self.lock > 0:
+            self.lock -= 1
+            return
+        self.selected, self.resp = choose(self._window.scores(), self._candidates(), self.selected,
+                                          self.selection, self.temperature)
+
+    def _may_spawn(self) -> bool:
+        return (len(self.modules) < self.max_modules and self.allowed is None
+                and all(m.experience >= self.min_experience for m in self.modules))
+
+    def _learn(self, t: Transition) -> None:
+        if self._may_spawn():
+            fit = self._window.fit(self.selected, self._min_known)
+            if fit is not None and fit < self._log_threshold:
+                self.streak += 1
+                self._pending.append(t)
+                if self.streak >= self.patience:
+                    self._spawn()
+                return
+        self.streak = 0
+        held, self._pending = self._pending, []
+        for p in held:
+            self._train(p)
+        self._train(t)
+
+    def _train(self, t: Transition) -> None:
+        if self.selection == "hard" or self.lock > 0:
+            self.modules[self.selected].observe(t)
+            return
+        for module, w in zip(self.modules, self.resp):
+            if w >= self.soft_min_weight:
+                module.observe(t, weight=w)
+
+    def _spawn(self) -> None:
+        module = self._new_module()
+        for t in self._pending:
+            module.observe(t)
+        self.modules.append(module)
+        k = len(self.modules) - 1
+        self._window.rescore(k, module, self.min_visits)
+        self.selected, self.resp = k, [0.0] * k + [1.0]
+        self.lock, self.streak, self._pending = self.spawn_lock, 0, []
+        self.spawn_steps.append(self.steps)
+
+    # ------------------------------------------------------------- control
+    def restrict(self, module_ids=None) -> None:
+        """Let the gate choose only among ``module_ids`` (None lifts the restriction)."""
+        if module_ids is None:
+            self.allowed = None
+        else:
+            ids = sorted({check_index(k, len(self.modules), "module id") for k in module_ids})
+            if not ids:
+                raise ValueError("restrict needs at least one module id (or None)")
+            self.allowed = ids
+        self.lock = 0
+        self._select()
+
+    def replan(self, max_backups: int | None = None) -> int:
+        """Sweep every module's queue (to convergence by default, e.g. between episodes)."""
+        return sum(m.replan(max_backups=max_backups) for m in self.modules)
+
+    def new_episode(self, clear_window: bool = False) -> None:
+        """Episode boundary hook: optionally forget the window so the gate judges the new episode afresh."""
+        if clear_window:
+            self._window.clear()
+
+    # ----------------------------------------------------------- snapshots
+    def export(self) -> dict:
+        state = {k: getattr(self, k) for k in _STATE}
+        state["spawn_steps"], state["resp"] = list(self.spawn_steps), list(self.resp)
+        state["allowed"] = None if self.allowed is None else list(self.allowed)
+        return {"kind": self.KIND, "n_states": self.n_states, "n_actions": self.n_actions,
+                "config": dict(self._config), "modules": [m.export() for m in self.modules],
+                "window": self._window.export(), "state": state,
+                "pending": [[t[0], t[1], t[2], t[3], t[4], int(t[5])] for t in self._pending]}
+
+    @classmethod
+    def from_snapshot(cls, snapshot: dict) -> "ModularAgent":
+        snap = expect(snapshot, cls.KIND)
+        agent = cls(snap["n_states"], snap["n_actions"], **snap["config"])
+        agent.modules = [LearningModule.from_snapshot(m) for m in snap["modules"]]
+        agent._window.load(snap["window"])
+        for k in _STATE:
+            setattr(agent, k, snap["state"][k])
+        agent._pending = [Transition(int(s), int(a), float(r), int(s2), float(tau), bool(d))
+                          for s, a, r, s2, tau, d in snap["pending"]]
+        if not len(agent._window.scores()) == len(agent.modules) == len(agent.resp):
+            raise ValueError(f"{cls.KIND} snapshot: window, modules and responsibilities disagree in size")
+        return agent
+
+    def merge(self, other_snapshot: dict, match: str = "index") -> None:
+        """Merge another agent's modules into ours (counts added, merged modules re-planned).
+
+        ``match="index"`` pairs LMi with LMi (agents sharing circulated tables); ``"likelihood"``
+        pairs modules by cross-likelihood (see ``mas.matching``).  Modules of the other agent
+        without a partner are added while ``max_modules`` allows, else merged into the module
+        that predicts them best.  Window scores are recomputed with the merged models.
+        """
+        snap = expect(other_snapshot, self.KIND, n_states=self.n_states, n_actions=self.n_actions)
+        others = snap["modules"]
+        pairs = match_modules([m.model for m in self.modules], [o["model"] for o in others], match,
+                              self.max_modules - len(self.modules), self.spawn_threshold)
+        for i, j in pairs:
+            if i is None:
+                self.modules.append(self._new_module())
+                self.resp.append(0.0)
+                i = len(self.modules) - 1
+            self.modules[i].merge(others[j])
+        for k, module in enumerate(self.modules):
+            self._window.rescore(k, module, self.min_visits)

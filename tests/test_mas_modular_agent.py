@@ -1,0 +1,134 @@
+"""ModularAgent: selection follows the generating dynamics, module assignment happens after a regime
+change (and only then), restriction, soft responsibilities, and the monolithic case."""
+import math
+
+import numpy as np
+import pytest
+
+from mas import ModularAgent
+from mas.selection import choose
+from mas.synthetic import TabularMDP
+
+S, A = 8, 2
+WINDOW, PATIENCE = 10, 10
+LEFT = TabularMDP.ring(S, A, direction=+1, noise=0.05)    # "interceptor blocks left"
+RIGHT = TabularMDP.ring(S, A, direction=-1, noise=0.05)   # "interceptor blocks right"
+
+
+def make_agent(**kw):
+    kw.setdefault("max_modules", 3)
+    kw.setdefault("min_experience", 100)
+    return ModularAgent(S, A, window=WINDOW, patience=PATIENCE, gamma=0.9, **kw)
+
+
+def feed(agent, mdp, n, rng):
+    return [agent.observe(*t) for t in mdp.transitions(n, rng)]
+
+
+def two_module_agent(rng, **kw):
+    agent = make_agent(**kw)
+    feed(agent, LEFT, 1500, rng)
+    feed(agent, RIGHT, 1500, rng)
+    assert agent.n_modules == 2
+    return agent
+
+
+def test_stationary_data_keeps_one_module_then_switch_assigns_a_second():
+    rng = np.random.default_rng(0)
+    agent = make_agent()
+    feed(agent, LEFT, 3000, rng)
+    assert agent.n_modules == 1 and agent.spawn_steps == []
+    assert agent.reliabilities()[0] > 0.5
+    feed(agent, RIGHT, 200, rng)
+    assert agent.n_modules == 2                       # and no third module for the same regime
+    delay = agent.spawn_steps[0] - 3000
+    assert PATIENCE - 1 <= delay <= WINDOW + PATIENCE
+    assert agent.selected == 1
+    assert agent.modules[1].experience > 150          # the new module learns the new regime
+    assert agent.modules[0].experience <= 3000 + WINDOW   # the old one was barely touched by it
+
+
+def test_selection_switches_to_the_module_that_generated_the_data():
+    rng = np.random.default_rng(1)
+    agent = two_module_agent(rng)
+    for block in range(6):
+        mdp, want = (LEFT, 0) if block % 2 == 0 else (RIGHT, 1)
+        selected = feed(agent, mdp, 60, rng)
+        assert all(k == want for k in selected[WINDOW:]), (block, selected)
+    assert agent.n_modules == 2
+    # the window log-likelihood of the generating module is far higher
+    scores = agent.scores()
+    assert scores[1] - scores[0] > 20
+
+
+def test_no_module_before_enough_experience():
+    rng = np.random.default_rng(2)
+    agent = make_agent(min_experience=500)
+    feed(agent, LEFT, 200, rng)
+    for t in RIGHT.transitions(600, rng):
+        agent.observe(*t)
+        if agent.modules[0].experience < 500:
+            assert agent.n_modules == 1
+    fresh = make_agent(min_experience=50)             # early, badly predicted data spawns nothing
+    feed(fresh, TabularMDP.ring(S, A, noise=0.9), 49, rng)
+    assert fresh.n_modules == 1
+
+
+def test_monolithic_agent_never_spawns():
+    rng = np.random.default_rng(3)
+    agent = make_agent(max_modules=1)
+    feed(agent, LEFT, 1000, rng)
+    feed(agent, RIGHT, 1000, rng)
+    assert agent.n_modules == 1 and agent.modules[0].experience == 2000
+
+
+def test_restrict_fixes_the_gate_and_frozen_learning():
+    rng = np.random.default_rng(4)
+    agent = two_module_agent(rng)
+    agent.learning = False
+    before = [m.experience for m in agent.modules]
+    agent.restrict([0])
+    assert set(feed(agent, RIGHT, 50, rng)) == {0}
+    agent.restrict([1])
+    assert agent.selected == 1
+    assert set(feed(agent, LEFT, 50, rng)) == {1}
+    agent.restrict(None)
+    assert feed(agent, RIGHT, 30, rng)[-1] == 1
+    assert [m.experience for m in agent.modules] == before
+    with pytest.raises(IndexError):
+        agent.restrict([2])
+
+
+def test_acting_uses_the_selected_modules_policy():
+    rng = np.random.default_rng(5)
+    agent = two_module_agent(rng)
+    feed(agent, LEFT, 30, rng)
+    # LEFT rewards entering state 0: from state 6, action 1 moves +2 -> 0
+    assert agent.selected == 0 and agent.act(6) == 1
+    feed(agent, RIGHT, 30, rng)
+    assert agent.selected == 1 and agent.act(2) == 1   # RIGHT: 2 - 2 -> 0
+
+
+def test_soft_responsibilities():
+    rng = np.random.default_rng(6)
+    agent = two_module_agent(rng, selection="soft", temperature=5.0)
+    feed(agent, RIGHT, 40, rng)
+    resp = agent.responsibilities()
+    assert sum(resp) == pytest.approx(1.0)
+    assert resp[1] > 0.99 and agent.selected == 1
+    assert agent.act(2) == 1
+    assert choose([-1.0, -2.0], [0, 1], 1, "soft", 1.0)[1] == pytest.approx(
+        [1 / (1 + math.exp(-1)), math.exp(-1) / (1 + math.exp(-1))])
+    assert choose([-1.0, -1.0], [0, 1], 1, "hard", 1.0) == (1, [0.0, 1.0])   # ties keep current
+
+
+def test_reliability_and_prediction_error_are_logged_numbers():
+    rng = np.random.default_rng(7)
+    agent = make_agent()
+    assert agent.reliabilities() == [0.0]
+    feed(agent, LEFT, 500, rng)
+    rel = agent.reliabilities()
+    assert len(rel) == agent.n_modules == 1 and 0.5 < rel[0] <= 1.0
+    assert 0.0 <= agent.last_prediction_error <= 1.0
+    agent.new_episode(clear_window=True)
+    assert agent.reliabilities() == [0.0]

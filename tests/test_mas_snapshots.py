@@ -1,0 +1,182 @@
+"""export / from_snapshot / merge of every learned object, and the versioned atomic file format."""
+import hashlib
+import os
+import pickle
+
+import numpy as np
+import pytest
+
+from mas import CorruptSnapshotError, ForwardModel, LearningModule, ModularAgent, Planner, load, save
+from mas.persist import MAGIC
+from mas.synthetic import TabularMDP
+
+S, A = 20, 3
+
+
+@pytest.fixture(scope="module")
+def data():
+    rng = np.random.default_rng(11)
+    mdp = TabularMDP.random(S, A, k=3, rng=rng, p_done=0.05)
+    return mdp.transitions(2000, rng)
+
+
+def trained(cls, transitions, **kw):
+    obj = cls(S, A, **kw)
+    for t in transitions:
+        if isinstance(obj, ForwardModel):
+            obj.update(*t)
+        elif isinstance(obj, LearningModule):
+            obj.observe(t)
+        else:
+            obj.observe(*t)
+    return obj
+
+
+def assert_models_equal(m1, m2):
+    e1, e2 = m1.export(), m2.export()
+    for key in ("next_sa", "next_s2", "next_count", "n"):
+        np.testing.assert_array_equal(e1[key], e2[key])
+    for key in ("r_sum", "tau_sum"):
+        np.testing.assert_allclose(e1[key], e2[key], rtol=1e-12)
+    assert m1.total == m2.total
+
+
+def test_forward_model_merge_of_halves_equals_all(data):
+    whole = trained(ForwardModel, data)
+    half = trained(ForwardModel, data[:1000])
+    half.merge(trained(ForwardModel, data[1000:]).export())
+    assert_models_equal(half, whole)
+    assert half.predecessors(5) == whole.predecessors(5)
+    t = data[7]
+    assert half.prob(t.s, t.a, t.s2, t.done) == pytest.approx(whole.prob(t.s, t.a, t.s2, t.done))
+    assert_models_equal(ForwardModel.from_snapshot(whole.export()), whole)
+    with pytest.raises(ValueError):
+        half.merge(ForwardModel(S + 1, A).export())
+
+
+def test_module_merge_replans_to_the_merged_model(data):
+    whole = trained(LearningModule, data, gamma=0.9)
+    whole.replan(full=True)
+    half = trained(LearningModule, data[:1000], gamma=0.9)
+    half.merge(trained(LearningModule, data[1000:], gamma=0.9).export())
+    assert_models_equal(half.model, whole.model)
+    np.testing.assert_allclose(half.planner.Q, whole.planner.Q, atol=1e-7)
+    assert np.abs(whole.planner.Q).max() > 0.5
+
+
+def test_planner_snapshot_round_trip_keeps_sweeping(data):
+    module = trained(LearningModule, data[:500], n_backups=3, theta=1e-9)
+    clone = LearningModule.from_snapshot(module.export())
+    np.testing.assert_array_equal(clone.planner.Q, module.planner.Q)
+    for t in data[500:900]:
+        module.observe(t)
+        clone.observe(t)
+    module.replan()
+    clone.replan()
+    np.testing.assert_allclose(clone.planner.Q, module.planner.Q, atol=1e-7)
+    with pytest.raises(ValueError):
+        Planner.from_snapshot(module.planner.export(), ForwardModel(S + 1, A))
+
+
+def test_agent_snapshot_resumes_identically():
+    rng = np.random.default_rng(5)
+    left, right = TabularMDP.ring(8, 2, +1), TabularMDP.ring(8, 2, -1)
+    agent = ModularAgent(8, 2, max_modules=2, window=10, patience=10, min_experience=100)
+    for t in left.transitions(800, rng) + right.transitions(300, rng):
+        agent.observe(*t)
+    assert agent.n_modules == 2
+    clone = ModularAgent.from_snapshot(pickle.loads(pickle.dumps(agent.export())))
+    future = left.transitions(200, rng)
+    r1, r2 = np.random.default_rng(9), np.random.default_rng(9)
+    for t in future:
+        assert agent.observe(*t) == clone.observe(*t)
+        assert agent.act(t.s2, 0.2, r1) == clone.act(t.s2, 0.2, r2)
+    assert agent.reliabilities() == pytest.approx(clone.reliabilities())
+    np.testing.assert_allclose(agent.modules[1].planner.Q, clone.modules[1].planner.Q)
+
+
+def test_monolithic_agent_merge_of_halves_equals_all(data):
+    whole = trained(ModularAgent, data)
+    half = trained(ModularAgent, data[:1000])
+    half.merge(trained(ModularAgent, data[1000:]).export())
+    assert half.n_modules == 1
+    assert_models_equal(half.modules[0].model, whole.modules[0].model)
+    whole.modules[0].replan(full=True)
+    np.testing.assert_allclose(half.modules[0].planner.Q, whole.modules[0].planner.Q, atol=1e-7)
+
+
+def test_agent_merge_pairs_modules_by_likelihood():
+    rng = np.random.default_rng(8)
+    left, right = TabularMDP.ring(8, 2, +1), TabularMDP.ring(8, 2, -1)
+    kw = dict(max_modules=2, window=10, patience=10, min_experience=100)
+    x, y = ModularAgent(8, 2, **kw), ModularAgent(8, 2, **kw)
+    for t in left.transitions(600, rng) + right.transitions(600, rng):
+        x.observe(*t)                                   # x: LM0 = left, LM1 = right
+    for t in right.transitions(600, rng) + left.transitions(600, rng):
+        y.observe(*t)                                   # y: LM0 = right, LM1 = left
+    assert x.n_modules == y.n_modules == 2
+    before = [m.model.export()["n"].copy() for m in x.modules]
+    snap = y.export()
+    x.merge(snap, match="likelihood")
+    np.testing.assert_array_equal(x.modules[0].model.n, before[0] + snap["modules"][1]["model"]["n"])
+    np.testing.assert_array_equal(x.modules[1].model.n, before[1] + snap["modules"][0]["model"]["n"])
+    lone = ModularAgent(8, 2, **kw)                      # room left: an unexplained module is added
+    for t in left.transitions(300, rng):
+        lone.observe(*t)
+    lone.merge(ModularAgent.from_snapshot(snap).export(), match="likelihood")
+    assert lone.n_modules == 2
+
+
+def test_save_load_round_trip(tmp_path, data):
+    agent = trained(ModularAgent, data[:300])
+    path = tmp_path / "agent.mas"
+    save(agent.export(), path)
+    back = load(path)
+    clone = ModularAgent.from_snapshot(back)
+    np.testing.assert_array_equal(clone.modules[0].planner.Q, agent.modules[0].planner.Q)
+    assert back["config"] == agent.export()["config"]
+    assert os.listdir(tmp_path) == ["agent.mas"]          # no temporary file left behind
+
+
+def _write(path, body: bytes, digest: bytes | None = None):
+    path.write_bytes(MAGIC + (digest or hashlib.sha256(body).digest()) + body)
+
+
+@pytest.mark.parametrize("damage", ["truncate", "flip", "magic", "version", "format", "code", "empty"])
+def test_corrupt_files_are_refused_naming_the_file(tmp_path, damage):
+    good = tmp_path / "good.mas"
+    save(ForwardModel(4, 2).export(), good)
+    raw = good.read_bytes()
+    bad = tmp_path / "bad.mas"
+    if damage == "truncate":
+        bad.write_bytes(raw[:-25])
+    elif damage == "flip":
+        bad.write_bytes(raw[:-30] + bytes([raw[-30] ^ 0xFF]) + raw[-29:])
+    elif damage == "magic":
+        bad.write_bytes(b"NOTMAS!!" + raw[8:])
+    elif damage == "empty":
+        bad.write_bytes(b"")
+    elif damage in ("version", "format"):
+        doc = {"format": "mas-table", "version": 1, "payload": {}}
+        doc["version" if damage == "version" else "format"] = 2 if damage == "version" else "other"
+        _write(bad, pickle.dumps(doc, protocol=4))
+    else:                                                 # a pickle that would run code
+        _write(bad, b"cos\nsystem\n(S'touch pwned'\ntR.")   # os.system("touch pwned")
+    with pytest.raises(CorruptSnapshotError, match="bad.mas"):
+        load(bad)
+    assert good.read_bytes() == raw
+    assert isinstance(load(good), dict)
+    assert not (tmp_path / "pwned").exists() and not os.path.exists("pwned")
+
+
+def test_failed_save_leaves_the_good_file_untouched(tmp_path):
+    good = tmp_path / "table.mas"
+    save(ForwardModel(4, 2).export(), good)
+    raw = good.read_bytes()
+    with pytest.raises(TypeError):
+        save({"kind": "x", "bad": object()}, good)      # not a plain snapshot
+    with pytest.raises(TypeError):
+        save({"kind": "x", "arr": np.array([object()])}, good)
+    assert good.read_bytes() == raw
+    assert os.listdir(tmp_path) == ["table.mas"]
+    assert issubclass(CorruptSnapshotError, ValueError)
