@@ -168,3 +168,84 @@ def _holding(world: World, i: int) -> bool:
     bx, by = xy(world, world.n_robots)
     p = world.params
     return math.hypot(bx - x, by - y) < p.robot_radius + p.ball_radius + 0.05
+
+
+# ------------------------------------------------------------------ 5-on-4 game (paper §4.1) additions
+def has_ball(world: World, i: int) -> bool:
+    """True while the ball sits at robot i's ball device: touching its front, within ~37° of its heading."""
+    th, x, y = world.s[i][:3]
+    bx, by = xy(world, world.n_robots)
+    dx, dy = bx - x, by - y
+    p = world.params
+    reach = p.robot_radius + p.ball_radius + 0.05
+    d2 = dx * dx + dy * dy
+    return d2 < reach * reach and math.cos(th) * dx + math.sin(th) * dy > 0.8 * math.sqrt(d2)
+
+
+def turn_and_kick(world: World, i: int, tx: float, ty: float, tol: float = 0.08) -> Command:
+    """Kick the ball toward (tx, ty): with the ball held, turn on the spot carrying it (`BALL_HOLD`) and
+    fire once facing the target within `tol` rad; without it, approach and kick (`approach_and_kick`)."""
+    if not has_ball(world, i):
+        return approach_and_kick(world, i, tx, ty)
+    th, x, y = world.s[i][:3]
+    aim = math.atan2(ty - y, tx - x)
+    mode = BALL_KICK if abs(_wrap(aim - th)) < tol else BALL_HOLD
+    return go_to(world, i, x, y, aim, ball_mode=mode)
+
+
+def intercept_point(world: World, i: int, horizon: float = 3.0, dt: float = 0.1) -> tuple[float, float]:
+    """Where `intercept` heads: the earliest point of the ball's rolling path robot i reaches in time
+    (the ball itself when it is slow, the path's point at `horizon` s when none is reachable)."""
+    p = world.params
+    x, y = xy(world, i)
+    bx, by, vx, vy = ball(world)
+    speed = math.hypot(vx, vy)
+    if speed <= 0.3:
+        return bx, by
+    ux, uy = vx / speed, vy / speed
+    a, vmax, r = 0.5 * p.ball_rolling_decel, p.max_speed, p.robot_radius
+    t_stop = speed / p.ball_rolling_decel
+    # No path point is reachable before the robot could close its distance to the ball at full speed.
+    t = dt * math.floor(max(0.0, math.hypot(bx - x, by - y) - r) / (vmax + speed) / dt)
+    px, py = bx, by
+    while t < horizon:
+        t += dt
+        tr = min(t, t_stop)
+        s = speed * tr - a * tr * tr
+        px, py = bx + ux * s, by + uy * s
+        if math.hypot(px - x, py - y) - r <= vmax * t:
+            return px, py
+    return px, py
+
+
+def pass_and_go(world: World, i: int, gx: float, gy: float, stop: float = 2.0) -> Command:
+    """Pass-and-go: run toward the goal at (gx, gy) at full speed, gazing at the ball, stopping `stop` m
+    short of it. The ball device stays off (`BALL_FREE`) so the robot does not re-trap its own kick."""
+    x, y = xy(world, i)
+    d = math.hypot(gx - x, gy - y)
+    if d > stop:
+        k = (d - stop) / d
+        tx, ty = x + (gx - x) * k, y + (gy - y) * k
+    else:
+        tx, ty = x, y
+    bx, by = xy(world, world.n_robots)
+    return go_to(world, i, tx, ty, face_point(world, i, bx, by))
+
+
+def go_to_gazing(world: World, jobs: list[tuple[int, float, float]], out: list) -> None:
+    """`go_to` for many robots at once, each gazing at the ball: for every (i, tx, ty) in `jobs`,
+    `out[i]` = (xd, yd, wd) driving robot i to (tx, ty) at up to the speed limit. One loop with local
+    names: the scripted players of a game cost ~1 µs each per frame this way."""
+    s = world.s
+    _, bx, by = s[world.n_robots][:3]
+    vmax, tau, pi = world.params.max_speed, 2.0 * math.pi, math.pi
+    sqrt, cos, sin, atan2 = math.sqrt, math.cos, math.sin, math.atan2
+    for i, tx, ty in jobs:
+        th, x, y = s[i][:3]
+        ex, ey = tx - x, ty - y
+        d = sqrt(ex * ex + ey * ey)
+        if d > 1e-6:
+            k = min(vmax, POS_GAIN * d) / d
+            ex, ey = ex * k, ey * k
+        c, sn = cos(th), sin(th)
+        out[i] = (c * ex + sn * ey, -sn * ex + c * ey, TURN_GAIN * ((atan2(by - y, bx - x) - th + pi) % tau - pi))

@@ -1,0 +1,133 @@
+"""Geometry of the 5-on-4 game's scripted players (paper §4.1): plain-float helpers, no physics.
+
+- `rectangle_slots`: the receivers' formation, a rectangle around the ball whose sides are the
+  spacing receivers keep to their nearest teammates;
+- `assign_slots`: which receiver takes which corner (least total squared travel);
+- `mark_pairs`: which defender blocks which receiver (nearest pairs first, one defender per receiver);
+- `open_goal_point`: where in the goal mouth to shoot (farthest from every robot's body);
+- `teammate_order`: the documented order of the receivers as one player sees them.
+
+Positions are (x, y) tuples in the field frame of `envs.field`.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+from envs.field import FieldSpec
+
+# Injective maps of k receivers onto the 4 corners, for k = 0..4.
+_PERMS = [list(itertools.permutations(range(4), k)) for k in range(5)]
+
+
+def rectangle_slots(field: FieldSpec, cx: float, cy: float, length: float, width: float,
+                    inset: float) -> list[tuple[float, float]]:
+    """Corners of a `length` (along x) × `width` (along y) rectangle centred at (cx, cy), shifted as a
+    whole (never deformed) to lie `inset` m inside the lines. Order: (+x,+y), (+x,-y), (-x,+y), (-x,-y)."""
+    hl, hw = length / 2.0, width / 2.0
+    mx = max(0.0, field.half_length - inset - hl)
+    my = max(0.0, field.half_width - inset - hw)
+    cx, cy = min(max(cx, -mx), mx), min(max(cy, -my), my)
+    return [(cx + hl, cy + hw), (cx + hl, cy - hw), (cx - hl, cy + hw), (cx - hl, cy - hw)]
+
+
+def assign_slots(positions: list[tuple[float, float]], slots: list[tuple[float, float]]) -> list[int]:
+    """Corner index for each of (at most 4) positions: the injective assignment of least total squared
+    distance; ties go to the first in `itertools.permutations` order, so it is deterministic."""
+    cost = [(sx - x) ** 2 + (sy - y) ** 2 for x, y in positions for sx, sy in slots]  # row-major, 4 per row
+    k = len(positions)
+    if k == 4:  # the usual cases, unrolled
+        best = min(_PERMS[4], key=lambda p: cost[p[0]] + cost[4 + p[1]] + cost[8 + p[2]] + cost[12 + p[3]])
+    elif k == 3:
+        best = min(_PERMS[3], key=lambda p: cost[p[0]] + cost[4 + p[1]] + cost[8 + p[2]])
+    else:
+        best = min(_PERMS[k], key=lambda p: sum(cost[4 * j + c] for j, c in enumerate(p)))
+    return list(best)
+
+
+def mark_pairs(defenders: list[tuple[float, float]], receivers: list[tuple[float, float]]) -> list[int]:
+    """Receiver index each defender blocks: nearest defender–receiver pairs first, each receiver blocked
+    by at most one defender (a defender left over, when there are more defenders, takes its nearest)."""
+    pairs = sorted(((x - ox) ** 2 + (y - oy) ** 2, d, r)
+                   for d, (x, y) in enumerate(defenders) for r, (ox, oy) in enumerate(receivers))
+    out = [-1] * len(defenders)
+    taken = set()
+    for _, d, r in pairs:
+        if out[d] < 0 and r not in taken:
+            out[d] = r
+            taken.add(r)
+    for _, d, r in pairs:
+        if out[d] < 0:
+            out[d] = r
+    return out
+
+
+def _segment_distance(px: float, py: float, qx: float, qy: float, x: float, y: float) -> float:
+    dx, dy = qx - px, qy - py
+    t = ((x - px) * dx + (y - py) * dy) / (dx * dx + dy * dy or 1.0)
+    t = min(max(t, 0.0), 1.0)
+    return math.hypot(px + t * dx - x, py + t * dy - y)
+
+
+def open_goal_point(field: FieldSpec, px: float, py: float, blockers: list[tuple[float, float]],
+                    side: int = 1, margin: float = 0.25, n: int = 5) -> tuple[float, float]:
+    """Aim point on the goal line of goal `side` for a shot from (px, py): of `n` points spread over the
+    mouth (`margin` m inside each post), the one whose shot line passes farthest from every blocker."""
+    gx = side * field.half_length
+    half = field.goal_width / 2.0 - margin
+    best, best_gap = (gx, 0.0), -1.0
+    for k in range(n):
+        gy = -half + 2.0 * half * k / (n - 1) if n > 1 else 0.0
+        gap = min((_segment_distance(px, py, gx, gy, bx, by) for bx, by in blockers), default=math.inf)
+        if gap > best_gap + 1e-9:
+            best, best_gap = (gx, gy), gap
+    return best
+
+
+def teammate_order(s: list, me: int, mates: list[int], mode: str) -> list[int]:
+    """The receivers of player `me` in order (body states `s` as in `World.s`).
+
+    "bearing": by the bearing from `me`'s heading, clockwise-most first: bearings in (-pi, pi] sorted
+               ascending, so receiver 1 is the one most to the right (from behind-right through the
+               front to behind-left), receiver 4 the one most to the left.
+    "distance": nearest first.
+    Ties go to the lower body index.
+    """
+    th, x, y = s[me][0], s[me][1], s[me][2]
+    if mode == "distance":
+        key = [(s[j][1] - x) ** 2 + (s[j][2] - y) ** 2 for j in mates]
+    else:
+        key = [math.remainder(math.atan2(s[j][2] - y, s[j][1] - x) - th, 2.0 * math.pi) for j in mates]
+    return [j for _, j in sorted(zip(key, mates))]
+
+
+def block_point(ox: float, oy: float, gx: float, gy: float, gap: float) -> tuple[float, float]:
+    """Where a defender "blocks" an opponent at (ox, oy): `gap` m from it on the line to the goal (gx, gy)."""
+    dx, dy = gx - ox, gy - oy
+    d = math.hypot(dx, dy) or 1.0
+    return ox + dx / d * gap, oy + dy / d * gap
+
+
+def detour(x: float, y: float, tx: float, ty: float, cx: float, cy: float, clearance: float) -> tuple[float, float]:
+    """Next waypoint from (x, y) to (tx, ty) that keeps `clearance` m from an obstacle at (cx, cy):
+    the target itself when the straight path is clear, else the point `clearance` m from the obstacle
+    on the robot's side of the path (straight away from it when the robot is already too close)."""
+    ox, oy = x - cx, y - cy
+    d = math.hypot(ox, oy)
+    if d < clearance:
+        if d < 1e-9:
+            return cx + clearance, cy
+        return cx + ox / d * clearance * 1.2, cy + oy / d * clearance * 1.2
+    dx, dy = tx - x, ty - y
+    l2 = dx * dx + dy * dy
+    t = -(ox * dx + oy * dy) / l2 if l2 > 1e-12 else 0.0
+    if t <= 0.0 or t >= 1.0:
+        return tx, ty
+    qx, qy = ox + t * dx, oy + t * dy  # obstacle -> closest point of the path
+    q = math.hypot(qx, qy)
+    if q >= clearance:
+        return tx, ty
+    if q < 1e-9:
+        qx, qy, q = -dy, dx, math.sqrt(l2)  # dead ahead: pass it on the left
+    return cx + qx / q * clearance * 1.2, cy + qy / q * clearance * 1.2
