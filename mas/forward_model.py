@@ -185,11 +185,12 @@ class ForwardModel:
         model.merge(snapshot)
         return model
 
-    def merge(self, other_snapshot: dict) -> None:
+    def merge(self, other_snapshot: dict) -> np.ndarray:
         """Add another model's counts, reward sums and duration sums to this one.
 
         Counts are sufficient statistics, so the merge equals having seen both experience streams
-        (up to float rounding of the sums).  This model keeps its own ``prior``.
+        (up to float rounding of the sums).  This model keeps its own ``prior``.  Returns the flat
+        indices ``sa`` whose estimates changed (for incremental re-planning).
         """
         snap = expect(other_snapshot, self.KIND, n_states=self.n_states, n_actions=self.n_actions)
         shape = (self.n_states, self.n_actions)
@@ -207,3 +208,4 @@ class ForwardModel:
         for sa, s2, c in zip(sas.tolist(), s2s.tolist(), cs.tolist()):
             self._add_count(sa, s2, c)
         self.total += float(snap["total"])
+        return np.unique(sas)

@@ -111,9 +111,12 @@ class ModularAgent:
 
     # ------------------------------------------------------------ learning
     def observe(self, s, a, r, s2, tau: float = 1.0, done: bool = False) -> int:
-        """Score, select, learn one transition; returns the selected module index."""
+        """Score, select, learn one transition; returns the selected module index.
+
+        With ``done`` the transition ends in the absorbing terminal and ``s2`` is ignored (may be None).
+        """
         t = Transition(check_index(s, self.n_states, "s"), check_index(a, self.n_actions, "a"),
-                       float(r), int(s2), float(tau), bool(done))
+                       float(r), -1 if s2 is None else int(s2), float(tau), bool(done))
         entries = [score_transition(m, t, self.min_visits) for m in self.modules]
         self.last_prediction_error = 1.0 - math.exp(entries[self.selected][0])
         self._window.push(t, entries)
@@ -129,6 +132,8 @@ class ModularAgent:
     def _select(self) -> None:
         if self.lock > 0:
             self.lock -= 1
+            return
+        if len(self.modules) == 1:
             return
         self.selected, self.resp = choose(self._window.scores(), self._candidates(), self.selected,
                                           self.selection, self.temperature)

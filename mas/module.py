@@ -64,8 +64,8 @@ class LearningModule:
         return module
 
     def merge(self, other_snapshot: dict) -> None:
-        """Add the other module's model counts, then re-plan the merged model by value iteration."""
+        """Add the other module's model counts, then re-plan the merged model (see ``Planner.merge``)."""
         snap = expect(other_snapshot, self.KIND, n_states=self.n_states, n_actions=self.n_actions)
         expect(snap["planner"], Planner.KIND, n_states=self.n_states, n_actions=self.n_actions)
-        self.model.merge(snap["model"])
-        self.planner.merge(snap["planner"])
+        changed = self.model.merge(snap["model"])
+        self.planner.merge(snap["planner"], changed)

@@ -39,15 +39,16 @@ from scipy import sparse
 from mas._snapshot import expect
 from mas.forward_model import ForwardModel
 
-TIE_TOL = 1e-12
-
-
 def greedy_index(row, rng=None) -> int:
-    """Index of the largest entry of ``row``; ties (within TIE_TOL) broken uniformly by ``rng``."""
+    """Index of the largest entry of ``row``; exact ties broken uniformly by ``rng`` (first if None).
+
+    Exact equality is what matters in practice (untried actions all hold ``q_init``), and it keeps
+    the common no-tie case to two C-level scans of the row.
+    """
     m = max(row)
-    ties = [i for i, q in enumerate(row) if q >= m - TIE_TOL]
-    if len(ties) == 1 or rng is None:
-        return ties[0]
+    if rng is None or row.count(m) == 1:
+        return row.index(m)
+    ties = [i for i, q in enumerate(row) if q == m]
     return ties[int(rng.integers(len(ties)))]
 
 
@@ -69,7 +70,8 @@ class Planner:
         self._Q = [[self.q_init] * A for _ in range(S)]
         self._V = [self.q_init] * S + [0.0]
         self._U = list(self._V)
-        self._coef = [0.0] * (S * A)   # gamma ** tau(sa) / n(sa): turns a count into a discounted P
+        self._pw: list[dict[int, dict[int, float]]] = [{} for _ in range(S + 1)]
+        # pw[x][p][b] = gamma ** tau(p,b) * P(x|p,b): how a change of U(x) moves Q(p,b)
         self._heap: list[tuple[float, int]] = []   # (-priority, state), lazily deduplicated
         self._queued = [0.0] * (S + 1)             # highest priority a state is queued at (0 = not)
         self._best = [0] * S                        # argmax_a Q(s, a), kept with V
@@ -105,16 +107,20 @@ class Planner:
 
     # ---------------------------------------------------- incremental planning
     def _recompute(self, sa: int) -> None:
-        """Exact backup of one visited (s,a) from U, refreshing its discount coefficient."""
+        """Exact backup of one visited (s,a) from U, refreshing its propagation weights."""
         m = self.model
         s, a = divmod(sa, m.n_actions)
         n = float(m.n[s, a])
         coef = self.gamma ** (float(m.tau_sum[s, a]) / n) / n
-        self._coef[sa] = coef
-        U = self._U
+        U, pw, terminal = self._U, self._pw, m.terminal
         acc = 0.0
         for x, c in m.successors(sa).items():
             acc += c * U[x]
+            if x != terminal:
+                into = pw[x].get(s)
+                if into is None:
+                    into = pw[x][s] = {}
+                into[a] = coef * c
         self._Q[s][a] = float(m.r_sum[s, a]) / n + coef * acc
 
     def _refresh_state(self, s: int) -> None:
@@ -137,12 +143,11 @@ class Planner:
     def sweep(self, max_backups: int | None = None) -> int:
         """Propagate queued value changes until ``max_backups`` Q entries were updated (None: converge).
 
-        Returns the number of Q-entry backups done.  V(p) = max Q(p, .) is kept incrementally through ``_best`` (the argmax): a full row max is
-        needed only when the greedy action's value drops.
+        Returns the number of Q-entry backups done.  V(p) = max Q(p, .) is kept incrementally with
+        ``_best`` (the argmax): a full row max is needed only when the greedy action's value drops.
         """
-        heap, V, U, Q, coef = self._heap, self._V, self._U, self._Q, self._coef
+        heap, V, U, Q, pw = self._heap, self._V, self._U, self._Q, self._pw
         best, queued, theta = self._best, self._queued, self.theta
-        nxt, preds, A = self.model._next, self.model._preds, self.model.n_actions
         pop, push = heapq.heappop, heapq.heappush
         limit = len(V) * 1_000_000 if max_backups is None else max_backups
         done = 0
@@ -153,22 +158,22 @@ class Planner:
             if -theta <= delta <= theta:
                 continue                      # stale entry: x was propagated since it was queued
             U[x] = V[x]
-            sources = preds.get(x, ())
-            done += len(sources) or 1
-            touched = set()
-            for pb in sources:
-                p, b = divmod(pb, A)
-                row = Q[p]
-                q = row[b] + coef[pb] * nxt[pb][x] * delta
-                row[b] = q
-                if q >= V[p]:
-                    V[p], best[p] = q, b
-                elif b == best[p]:            # the greedy action got worse: full row max
-                    v = max(row)
-                    V[p], best[p] = v, row.index(v)
-                touched.add(p)
-            for p in touched:
-                prio = abs(V[p] - U[p])
+            done += 1
+            for p, into in pw[x].items():     # predecessor state p, {action b: weight}
+                row, vp, bp, dropped = Q[p], V[p], best[p], False
+                for b, w in into.items():
+                    q = row[b] + w * delta
+                    row[b] = q
+                    if q >= vp:
+                        vp, bp, dropped = q, b, False
+                    elif b == bp:
+                        dropped = True        # the greedy action got worse: full row max below
+                if dropped:
+                    vp = max(row)
+                    bp = row.index(vp)
+                V[p], best[p] = vp, bp
+                done += len(into)
+                prio = abs(vp - U[p])
                 if prio > theta and prio > queued[p]:
                     queued[p] = prio
                     push(heap, (-prio, p))
@@ -176,6 +181,20 @@ class Planner:
             self._rebuild_queue()
         self.backups += done
         return done
+
+    def _rebuild_weights(self) -> None:
+        """Propagation weights pw[x][p][b] = gamma ** tau(p,b) * P(x|p,b) from the whole model."""
+        m = self.model
+        S, A = m.n_states, m.n_actions
+        n = m.n.ravel()
+        safe_n = np.where(n > 0, n, 1.0)
+        coef = np.where(n > 0, self.gamma ** (m.tau_sum.ravel() / safe_n) / safe_n, 0.0)
+        sa, s2, c = m.triplets()
+        self._pw = pw = [{} for _ in range(S + 1)]
+        for k, x, w in zip(sa.tolist(), s2.tolist(), (coef[sa] * c).tolist()):
+            if x != S:
+                p, b = divmod(k, A)
+                pw[x].setdefault(p, {})[b] = w
 
     def _rebuild_queue(self) -> None:
         """Re-derive the argmax table and the queue (one entry per state above theta) from Q, V, U."""
@@ -218,7 +237,7 @@ class Planner:
             warnings.warn(f"value iteration did not converge in {max_iter} iterations (diff {diff:g})")
         self._Q = Q.reshape(S, A).tolist()
         self._V, self._U = V.tolist(), U.tolist()
-        self._coef = np.where(visited, disc / safe_n, 0.0).tolist()
+        self._rebuild_weights()
         self._rebuild_queue()
         return it
 
@@ -241,22 +260,30 @@ class Planner:
         planner._U = np.asarray(snap["U"], dtype=float).tolist()
         if not len(planner._V) == len(planner._U) == model.n_states + 1:
             raise ValueError(f"{cls.KIND} snapshot V/U must have n_states + 1 entries")
-        n = model.n.ravel()
-        safe_n = np.where(n > 0, n, 1.0)
-        planner._coef = np.where(n > 0, planner.gamma ** (model.tau_sum.ravel() / safe_n) / safe_n, 0.0).tolist()
         planner.backups = 0
+        planner._rebuild_weights()
         planner._rebuild_queue()
         return planner
 
-    def merge(self, other_snapshot: dict) -> int:
+    def merge(self, other_snapshot: dict, changed=None) -> int:
         """Re-plan after this planner's model has been merged with the other's.
 
-        Q is a function of the model, so nothing of the other's table needs combining: the average
-        of both V tables is the warm start and value iteration solves the merged model exactly.
-        Returns the iteration count.
+        Q is a function of the model, so nothing of the other's table needs combining.  When the
+        merge changed few (s,a) (``changed``, from ``ForwardModel.merge``: at most 10 % of the visited
+        ones, e.g. one episode's delta) those are recomputed and the queue is swept to convergence;
+        otherwise value iteration solves the merged model from the average of both V tables.
+        Either way the result is the merged model's fixed point (to ``theta``).  Returns the number
+        of sweep backups or VI iterations.
         """
         snap = expect(other_snapshot, self.KIND, n_states=self.model.n_states,
                       n_actions=self.model.n_actions)
+        if changed is not None and len(changed) <= 0.1 * np.count_nonzero(self.model.n):
+            A = self.model.n_actions
+            for sa in np.asarray(changed).tolist():
+                self._recompute(sa)
+            for s in {sa // A for sa in np.asarray(changed).tolist()}:
+                self._refresh_state(s)
+            return self.sweep()
         V = (np.array(self._V) + np.asarray(snap["V"], dtype=float)) / 2.0
         self._V = V.tolist()
         return self.value_iteration()

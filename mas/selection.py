@@ -100,6 +100,8 @@ class ReliabilityWindow:
 def choose(scores: list[float], allowed: list[int], current: int, mode: str,
            temperature: float) -> tuple[int, list[float]]:
     """(selected module, responsibilities) among ``allowed``; disallowed modules get 0."""
+    if len(scores) == 1:
+        return 0, [1.0]
     best_score = max(scores[k] for k in allowed)
     if current in allowed and scores[current] >= best_score:
         selected = current

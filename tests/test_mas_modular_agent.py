@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from mas import ModularAgent
-from mas.selection import choose
+from mas.selection import ReliabilityWindow, choose
 from mas.synthetic import TabularMDP
 
 S, A = 8, 2
@@ -46,6 +46,20 @@ def test_stationary_data_keeps_one_module_then_switch_assigns_a_second():
     assert agent.selected == 1
     assert agent.modules[1].experience > 150          # the new module learns the new regime
     assert agent.modules[0].experience <= 3000 + WINDOW   # the old one was barely touched by it
+
+
+def test_new_module_is_kept_selected_for_spawn_lock_steps():
+    rng = np.random.default_rng(9)
+    agent = make_agent(spawn_lock=15)
+    feed(agent, LEFT, 1500, rng)
+    for t in RIGHT.transitions(100, rng):
+        agent.observe(*t)
+        if agent.n_modules == 2:
+            break
+    assert agent.n_modules == 2 and agent.selected == 1
+    back = feed(agent, LEFT, 60, rng)                   # the old regime returns at once
+    assert back[:14] == [1] * 14                        # the young module keeps the gate a while
+    assert back[-30:].count(0) >= 27                   # then the gate returns to the old module
 
 
 def test_selection_switches_to_the_module_that_generated_the_data():
@@ -132,3 +146,38 @@ def test_reliability_and_prediction_error_are_logged_numbers():
     assert 0.0 <= agent.last_prediction_error <= 1.0
     agent.new_episode(clear_window=True)
     assert agent.reliabilities() == [0.0]
+    model = agent.modules[0].model
+    n_before = model.visits(3, 1)
+    agent.observe(3, 1, 1.0, None, 2.0, True)                # episode end: s2 may be None
+    assert model.visits(3, 1) == n_before + 1
+    assert model.successors(3 * A + 1)[model.terminal] == 1.0
+
+
+def test_unexplored_states_are_not_a_regime_change():
+    """Novel (s,a) are predicted badly by every module but are no evidence for a new situation."""
+    rng = np.random.default_rng(8)
+    s = np.arange(40)[:, None, None]
+    a = np.arange(A)[None, :, None]
+    size = np.where(s < 8, 8, 32)                             # an 8-state ring and a 32-state ring
+    base = np.where(s < 8, 0, 8)
+    succ = base + (s - base + a + 1) % size
+    mdp = TabularMDP(succ, np.ones(succ.shape), 0.0, noise=0.0)
+    agent = ModularAgent(40, A, max_modules=3, window=WINDOW, patience=PATIENCE, min_experience=100)
+    for t in mdp.transitions(1000, rng, s0=0):                # only the small ring
+        agent.observe(*t)
+    novel = [agent.observe(*t) for t in mdp.transitions(400, rng, s0=8)]
+    assert (agent.modules[0].model.n[8:] >= 2).mean() > 0.8  # the big ring got explored
+    assert agent.n_modules == 1 and set(novel) == {0}
+
+
+def test_window_fit_uses_known_entries_only():
+    w = ReliabilityWindow(4)
+    w.rescore(0, None, 2.0)                                   # empty window: no module data needed
+    for ll, known in [(-10.0, False), (-1.0, True), (-3.0, True), (-20.0, False)]:
+        w.push(("t",), [(ll, known)])
+    assert w.fit(0, 2) == pytest.approx(-2.0)
+    assert w.fit(0, 3) is None                                # too few known entries for a verdict
+    assert w.scores() == [pytest.approx(-34.0)]
+    assert w.reliabilities() == [pytest.approx(math.exp(-34.0 / 4))]
+    w.push(("t",), [(-5.0, True)])                            # the oldest entry drops out
+    assert len(w) == 4 and w.fit(0, 3) == pytest.approx(-3.0)

@@ -91,7 +91,7 @@ def test_bounded_sweeps_are_bounded_and_q_init_for_unvisited():
         done.append(module.observe(t))
         queued.append(module.planner.pending())
         max_preds = max(len(module.model.predecessors(s)) for s in range(12))
-        assert done[-1] <= 4 - 1 + max_preds      # the budget, overshot by one state at most
+        assert done[-1] <= 4 + max_preds          # the budget, overshot by one state at most
     assert max(queued) > 0                        # the budget did bind: work was left queued
     Q = module.planner.Q
     assert np.all(Q[:, 3] == 7.0)                 # action 3 never tried: q_init

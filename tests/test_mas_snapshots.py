@@ -64,6 +64,15 @@ def test_module_merge_replans_to_the_merged_model(data):
     assert np.abs(whole.planner.Q).max() > 0.5
 
 
+def test_small_delta_merge_replans_incrementally(data):
+    base = trained(LearningModule, data[:1997], gamma=0.9, theta=1e-11)
+    iterations_before = base.planner.backups
+    base.merge(trained(LearningModule, data[1997:], gamma=0.9).export())   # touches <= 3 of 60 (s,a)
+    assert base.planner.backups > iterations_before        # swept, not solved by value iteration
+    exact = Planner(base.model, gamma=0.9, theta=1e-11)
+    np.testing.assert_allclose(base.planner.Q, exact.Q, atol=1e-8)
+
+
 def test_planner_snapshot_round_trip_keeps_sweeping(data):
     module = trained(LearningModule, data[:500], n_backups=3, theta=1e-9)
     clone = LearningModule.from_snapshot(module.export())
@@ -145,13 +154,14 @@ def _write(path, body: bytes, digest: bytes | None = None):
 @pytest.mark.parametrize("damage", ["truncate", "flip", "magic", "version", "format", "code", "empty"])
 def test_corrupt_files_are_refused_naming_the_file(tmp_path, damage):
     good = tmp_path / "good.mas"
-    save(ForwardModel(4, 2).export(), good)
+    save(ForwardModel(40, 4).export(), good)              # arrays of zeros make up most of the file
     raw = good.read_bytes()
+    mid = len(raw) // 2                                   # inside an array: pickle alone would not notice
     bad = tmp_path / "bad.mas"
     if damage == "truncate":
         bad.write_bytes(raw[:-25])
     elif damage == "flip":
-        bad.write_bytes(raw[:-30] + bytes([raw[-30] ^ 0xFF]) + raw[-29:])
+        bad.write_bytes(raw[:mid] + bytes([raw[mid] ^ 0x01]) + raw[mid + 1:])
     elif damage == "magic":
         bad.write_bytes(b"NOTMAS!!" + raw[8:])
     elif damage == "empty":
