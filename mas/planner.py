@@ -39,6 +39,7 @@ from scipy import sparse
 from mas._snapshot import expect
 from mas.forward_model import ForwardModel
 
+
 def greedy_index(row, rng=None) -> int:
     """Index of the largest entry of ``row``; exact ties broken uniformly by ``rng`` (first if None).
 
@@ -75,7 +76,7 @@ class Planner:
         self._heap: list[tuple[float, int]] = []   # (-priority, state), lazily deduplicated
         self._queued = [0.0] * (S + 1)             # highest priority a state is queued at (0 = not)
         self._best = [0] * S                        # argmax_a Q(s, a), kept with V
-        self.backups = 0               # total Q-entry backups by sweeps (a statistic)
+        self.backups = 0                            # Q-entry backups done by sweeps (a statistic)
         if model.total > 0:
             self.value_iteration()
 
