@@ -131,3 +131,23 @@ def detour(x: float, y: float, tx: float, ty: float, cx: float, cy: float, clear
     if q < 1e-9:
         qx, qy, q = -dy, dx, math.sqrt(l2)  # dead ahead: pass it on the left
     return cx + qx / q * clearance * 1.2, cy + qy / q * clearance * 1.2
+
+
+def around_area(x: float, y: float, tx: float, ty: float, x_in: float, y_in: float,
+                margin: float = 0.1) -> tuple[float, float]:
+    """Next waypoint from (x, y) to (tx, ty), both outside the area {X >= x_in, |Y| <= y_in} (a padded
+    penalty area in front of the +x goal), so that the way does not cut through it: the target when the
+    straight way is clear, else the area's front corner (grown by `margin`) on the robot's side when it
+    stands beside the area, or on the target's side when it stands in front of it."""
+    crosses = False
+    if (x - x_in) * (tx - x_in) < 0.0:
+        crosses = abs(y + (x_in - x) / (tx - x) * (ty - y)) < y_in
+    if not crosses:
+        for edge in (y_in, -y_in):
+            if (y - edge) * (ty - edge) < 0.0 and x + (edge - y) / (ty - y) * (tx - x) > x_in:
+                crosses = True
+                break
+    if not crosses:
+        return tx, ty
+    side = math.copysign(1.0, y if x >= x_in else ty)
+    return x_in - margin, side * (y_in + margin)

@@ -47,7 +47,8 @@ Scripted players (targets replanned every `script_period` frames; commands every
         the line to the blue goal; pairs are made nearest first, one defender per receiver. For the
         first `penalty_ban_time` s of an episode (set it >= `max_time` for the whole episode) no
         defender target lies inside the penalty area grown by a robot radius (targets are moved to
-        its nearest edge). Defenders' devices hold the ball, which counts as an interception anyway.
+        its nearest edge) and no defender's way cuts through it (it goes round by the front corner,
+        `formation.around_area`). Defenders' devices hold the ball, which counts as an interception anyway.
 
 Decisions are semi-Markov: a `step` runs physics frames until the next decision is due or the episode
 ends. A decision is due when (a) an offence player traps the ball (a pass received: the receiver
@@ -107,7 +108,7 @@ from typing import Literal
 import numpy as np
 
 from envs import behaviours as bh
-from envs.formation import (assign_slots, block_point, detour, mark_pairs, open_goal_point,
+from envs.formation import (around_area, assign_slots, block_point, detour, mark_pairs, open_goal_point,
                             rectangle_slots, teammate_order)
 from envs.options import parse_options
 from envs.render import CYAN, MAGENTA
@@ -379,13 +380,15 @@ class Offense5on4Env(SoccerParallelEnv):
         tx, ty = self._icpt
         if f < self._ban_frames:
             push, x_in, y_in, pad = w.field.push_out_of_penalty_area, self._ban_x, self._ban_y, w.params.robot_radius
-            if tx >= x_in and -y_in <= ty <= y_in:
-                tx, ty = push(tx, ty, 1, pad)
-            jobs.append((self.interceptor, tx, ty))
+            targets = [(self.interceptor, tx, ty)]
             for d, o in self._marks:
-                tx, ty = block_point(s[o][1], s[o][2], gx, 0.0, self.opt.mark_gap)
+                targets.append((d, *block_point(s[o][1], s[o][2], gx, 0.0, self.opt.mark_gap)))
+            for d, tx, ty in targets:
                 if tx >= x_in and -y_in <= ty <= y_in:
                     tx, ty = push(tx, ty, 1, pad)
+                x, y = s[d][1], s[d][2]
+                if x >= x_in - 1.0 or tx >= x_in - 1.0:  # near the area: do not cut through it
+                    tx, ty = around_area(x, y, tx, ty, x_in, y_in)
                 jobs.append((d, tx, ty))
         else:
             jobs.append((self.interceptor, tx, ty))

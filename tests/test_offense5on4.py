@@ -1,0 +1,341 @@
+"""The 5-on-4 game (paper §4.1): API, determinism, reachable outcomes, scripted situations, rules."""
+
+from __future__ import annotations
+
+import collections
+import math
+
+import numpy as np
+import pytest
+from pettingzoo.test import parallel_api_test
+
+from envs import offense5on4_v0
+from envs.offense5on4 import DEF, OBS_NAMES, OFF
+from envs.render import CYAN, MAGENTA
+
+REACH = 0.25 + 0.11 + 0.01  # robot radius + ball radius + gap: where a held ball sits
+FAR_DEFENCE = [(7.0, 5.0, math.pi), (7.0, -5.0, math.pi), (5.0, 5.5, math.pi), (5.0, -5.5, math.pi)]
+MATES = [(-1.0, 3.0, math.pi), (-6.0, 4.0, 0.0), (-6.0, -4.0, 0.0), (-1.0, -3.0, math.pi)]
+
+
+def scene(passer=(-4.0, 0.0, 0.0), mates=MATES, defence=FAR_DEFENCE) -> dict:
+    """A `reset(options={"scene": ...})` scene with the ball held by offence_0 at `passer`."""
+    x, y, th = passer
+    return {"offence": [passer, *mates], "defence": list(defence),
+            "ball": (x + REACH * math.cos(th), y + REACH * math.sin(th))}
+
+
+def act(env, passer_action: int, others: int = 0) -> dict:
+    """Actions for all live agents: `passer_action` for the decider, `others` for the other attackers."""
+    return {a: passer_action if a == deciding(env) else others if a.startswith("offence") else 0 for a in env.agents}
+
+
+def deciding(env) -> str:
+    return f"offence_{env.passer}"
+
+
+def random_rollout(env, seed: int, steps: int):
+    rng = np.random.default_rng(seed)
+    trace = []
+    obs, info = env.reset(seed=seed)
+    episode = 0
+    for _ in range(steps):
+        if not env.agents:
+            episode += 1
+            obs, info = env.reset(seed=seed + 1000 * episode)
+        obs, rew, term, trunc, info = env.step({a: int(rng.integers(env.action_space(a).n)) for a in env.agents})
+        trace.append((np.concatenate([obs[a] for a in sorted(obs)]), tuple(rew[a] for a in sorted(rew)),
+                      tuple((info[a]["passer"], info[a]["passes"], info[a]["event"], info[a]["frames"],
+                             info[a].get("outcome")) for a in sorted(info))))
+    return trace
+
+
+# ----------------------------------------------------------------------------------- API
+def test_parallel_api():
+    parallel_api_test(offense5on4_v0.parallel_env(), num_cycles=300)
+
+
+def test_agents_spaces_and_observation_names():
+    env = offense5on4_v0.parallel_env()
+    assert env.possible_agents == [f"offence_{i}" for i in range(5)] + [f"defence_{j}" for j in range(4)]
+    for a in env.possible_agents:
+        team = "offence" if a.startswith("offence") else "defence"
+        assert env.action_space(a).n == (5 if team == "offence" else 1)
+        assert env.observation_space(a).shape == (len(OBS_NAMES[team]),)
+    assert len(OBS_NAMES["offence"]) == 36 and len(OBS_NAMES["defence"]) == 31
+    obs, info = env.reset(seed=4)
+    passers = [a for a in env.agents if info[a]["passer"]]
+    assert passers == [deciding(env)]  # exactly one decider: the attacker nearest to the ball
+    s = env.world.s
+    bx, by = s[9][1], s[9][2]
+    dist = [math.hypot(s[i][1] - bx, s[i][2] - by) for i in OFF]
+    assert env.passer == int(np.argmin(dist))
+    for a in env.agents:
+        assert obs[a].dtype == np.float32 and env.observation_space(a).contains(obs[a])
+        flag = obs[a][0]
+        if a.startswith("offence"):
+            assert flag == (1.0 if info[a]["passer"] else 0.0)
+        else:
+            assert flag == (1.0 if info[a]["role"] == "intercept" else 0.0)
+    assert sum(info[a]["role"] == "intercept" for a in env.agents if a.startswith("defence")) == 1
+    assert obs["offence_0"][OBS_NAMES["offence"].index("time_left")] == pytest.approx(30.0)
+
+
+def test_out_of_space_action_raises():
+    env = offense5on4_v0.parallel_env()
+    env.reset(seed=0)
+    for agent, bad in (("offence_3", 5), ("offence_0", -1), ("defence_1", 1), ("offence_2", 1.5)):
+        with pytest.raises(ValueError, match=agent):
+            env.step({**{a: 0 for a in env.agents}, agent: bad})
+    with pytest.raises(ValueError, match="defence_2"):
+        env.step({a: 0 for a in env.agents if a != "defence_2"})
+
+
+@pytest.mark.parametrize("options, name", [({"no_such_option": 1}, "no_such_option"),
+                                           ({"max_time": "long"}, "max_time"),
+                                           ({"receiver_order": "alphabetical"}, "receiver_order"),
+                                           ({"script_period": 0}, "script_period")])
+def test_bad_options_raise_naming_them(options, name):
+    with pytest.raises(ValueError, match=name):
+        offense5on4_v0.parallel_env(**options)
+
+
+def test_render_draws_both_teams():
+    env = offense5on4_v0.parallel_env(render_mode="rgb_array")
+    env.reset(seed=2)
+    env.step({a: 0 for a in env.agents})
+    frame = env.render()
+    assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
+    pixels = frame.reshape(-1, 3)
+    for colour in (MAGENTA, CYAN):
+        assert (pixels == colour).all(axis=1).sum() > 100, colour
+    assert "passes" in env._caption() and "trial 0" in env._caption()
+    env.close()
+
+
+def test_state_is_the_world_state():
+    env = offense5on4_v0.parallel_env()
+    env.reset(seed=3)
+    np.testing.assert_array_equal(env.state(), env.world.state_vector())
+    assert env.state().shape == (6 * 9 + 4,)
+
+
+# --------------------------------------------------------------------------- determinism
+def test_same_seed_same_game_over_500_steps_and_seeds_differ():
+    make = lambda: offense5on4_v0.parallel_env(noise_bearing=0.02, noise_distance=0.02)  # noqa: E731
+    a, b = random_rollout(make(), 11, 500), random_rollout(make(), 11, 500)
+    assert len(a) == len(b) == 500
+    for (oa, ra, ia), (ob, rb, ib) in zip(a, b):
+        np.testing.assert_array_equal(oa, ob)
+        assert ra == rb and ia == ib
+    assert sum(1 for _, _, info in a if info[0][4] is not None) >= 20  # many episodes, not one long one
+    c = random_rollout(make(), 12, 500)
+    assert any(not np.array_equal(x[0], y[0]) for x, y in zip(a, c))
+
+
+def test_only_the_passers_action_matters():
+    env = offense5on4_v0.parallel_env()
+    runs = []
+    for others in (0, 3):
+        env.reset(seed=5)
+        trace = []
+        for k in range(4):
+            if not env.agents:
+                break
+            obs, rew, *_ = env.step(act(env, k % 5, others))
+            trace.append((obs["offence_0"].copy(), rew["offence_0"]))
+        runs.append(trace)
+    assert len(runs[0]) == len(runs[1])
+    for (oa, ra), (ob, rb) in zip(*runs):
+        np.testing.assert_array_equal(oa, ob)
+        assert ra == rb
+
+
+# ------------------------------------------------------------------------------ outcomes
+def test_every_outcome_is_reachable_with_random_actions_and_rewards_follow_it():
+    env = offense5on4_v0.parallel_env()
+    rng = np.random.default_rng(0)
+    outcomes = collections.Counter()
+    for seed in range(150):
+        env.reset(seed=seed)
+        while env.agents:
+            _, rew, term, trunc, info = env.step({a: int(rng.integers(env.action_space(a).n)) for a in env.agents})
+            r, i = rew["offence_0"], info["offence_0"]
+            assert all(rew[d] == -r for d in env.possible_agents if d.startswith("defence"))
+            if "outcome" in i:
+                assert r == {"success": 10.0, "failure": -1.0, "draw": 0.0}[i["outcome"]]
+                assert term["offence_0"] != trunc["offence_0"]
+                assert trunc["offence_0"] == (i["event"] == "timeout")
+            else:
+                assert r in (0.0, 0.05, 0.1) and i["frames"] >= 1
+        outcomes[info["offence_0"]["outcome"]] += 1
+        if len(outcomes) == 3 and seed >= 50:
+            break
+    assert set(outcomes) == {"success", "failure", "draw"}, outcomes
+    assert outcomes["failure"] > outcomes["success"]  # random play mostly loses the ball (paper: 97 %)
+
+
+def test_time_out_is_a_truncated_draw():
+    env = offense5on4_v0.parallel_env(max_time=1.0)
+    env.reset(seed=0, options={"scene": scene(passer=(-4.0, 0.0, math.pi))})
+    steps = 0
+    while env.agents:
+        _, rew, term, trunc, info = env.step(act(env, 4))
+        steps += 1
+    assert info["offence_0"]["outcome"] == "draw" and info["offence_0"]["event"] == "timeout"
+    assert trunc["offence_0"] and not term["offence_0"] and rew["offence_0"] == 0.0
+    assert env.world.frame == 30
+
+
+# ----------------------------------------------------------------------- scripted scenes
+@pytest.mark.parametrize("receiver", ["offence_1", "offence_4"])
+def test_open_pass_to_an_unmarked_receiver_is_received_and_makes_it_the_passer(receiver):
+    env = offense5on4_v0.parallel_env()
+    _, info = env.reset(seed=0, options={"scene": scene()})
+    order = info["offence_0"]["receivers"]
+    assert order == ["offence_3", "offence_4", "offence_1", "offence_2"]  # clockwise-most (rightmost) first
+    _, rew, term, trunc, info = env.step(act(env, order.index(receiver)))
+    assert info["offence_0"]["event"] == "received" and info["offence_0"]["passes"] == 1
+    assert "outcome" not in info["offence_0"] and not term["offence_0"] and not trunc["offence_0"]
+    assert rew["offence_0"] == pytest.approx(0.1)
+    assert [a for a in env.agents if info[a]["passer"]] == [receiver]
+    assert 5 < info[receiver]["frames"] < 90
+    k = int(receiver[-1])
+    assert env.world.last_touch == k and math.hypot(*(env.world.ball_pos - env.world.pos[k])) < 0.45
+
+
+def test_pass_into_a_defender_is_an_interception():
+    defence = [(-2.0, 0.0, math.pi)] + FAR_DEFENCE[1:]
+    env = offense5on4_v0.parallel_env()
+    _, info = env.reset(seed=0, options={"scene": scene(mates=[(1.0, 0.0, math.pi)] + MATES[1:], defence=defence)})
+    _, rew, term, _, info = env.step(act(env, info["offence_0"]["receivers"].index("offence_1")))
+    assert info["offence_0"]["outcome"] == "failure" and info["offence_0"]["event"] == "interception"
+    assert rew["offence_0"] == -1.0 and rew["defence_0"] == 1.0 and term["offence_0"]
+
+
+def test_shot_at_an_open_goal_scores_ten():
+    for seed in range(4):  # shot noise differs with the seed
+        env = offense5on4_v0.parallel_env()
+        env.reset(seed=seed, options={"scene": scene(passer=(6.3, 0.5, 0.0))})
+        _, rew, term, _, info = env.step(act(env, 4))
+        assert info["offence_0"]["outcome"] == "success" and info["offence_0"]["event"] == "goal"
+        assert rew["offence_0"] == 10.0 and rew["defence_3"] == -10.0 and term["offence_0"]
+        assert env.world.ball_goal() == 1
+    env = offense5on4_v0.parallel_env(reward_goal=3.0, defence_reward="zero")
+    env.reset(seed=0, options={"scene": scene(passer=(6.3, 0.5, 0.0))})
+    _, rew, *_ = env.step(act(env, 4))
+    assert rew["offence_2"] == 3.0 and rew["defence_0"] == 0.0
+
+
+def test_shot_at_a_blocked_goal_does_not_score():
+    wall = [(8.6, y, math.pi) for y in (-0.75, -0.25, 0.25, 0.75)]  # four defenders in the goal mouth
+    for seed in range(4):
+        env = offense5on4_v0.parallel_env(penalty_ban_time=0.0)
+        env.reset(seed=seed, options={"scene": scene(passer=(6.3, 0.0, 0.0), defence=wall)})
+        _, rew, _, _, info = env.step(act(env, 4))
+        assert info["offence_0"]["outcome"] == "failure", info["offence_0"]
+        assert rew["offence_0"] == -1.0 and env.world.ball_goal() == 0
+
+
+def test_dribble_far_from_goal_ends_the_decision_at_the_time_cap():
+    env = offense5on4_v0.parallel_env(decision_time=2.0)
+    start = scene(passer=(-8.0, 0.0, 0.0))
+    start["defence"] = [(8.0, 5.0, 0.0), (8.0, -5.0, 0.0), (7.0, 5.5, 0.0), (6.0, -5.5, 0.0)]
+    env.reset(seed=0, options={"scene": start})
+    x0 = float(env.world.pos[0, 0])
+    _, rew, _, _, info = env.step(act(env, 4))
+    assert info["offence_0"]["event"] == "time_cap" and info["offence_0"]["frames"] == 60
+    assert rew["offence_0"] == pytest.approx(0.05) and info["offence_0"]["passer"]
+    assert float(env.world.pos[0, 0]) > x0 + 1.0  # it carried the ball toward the goal
+    assert math.hypot(*(env.world.ball_pos - env.world.pos[0])) < 0.45
+
+
+def test_receivers_take_the_corners_of_a_rectangle_and_face_the_ball():
+    env = offense5on4_v0.parallel_env(decision_time=2.0)
+    env.reset(seed=0, options={"scene": scene()})
+    bx, by = env.world.ball_pos
+    slots = [env._slot[i] for i in OFF if i != env.passer]
+    xs, ys = sorted({round(x, 9) for x, _ in slots}), sorted({round(y, 9) for _, y in slots})
+    assert len(set(slots)) == 4 and len(xs) == 2 and len(ys) == 2  # four distinct corners
+    assert xs[1] - xs[0] == pytest.approx(5.0) and ys[1] - ys[0] == pytest.approx(6.0)
+    assert (xs[0] + xs[1]) / 2 == pytest.approx(bx + 1.0) and (ys[0] + ys[1]) / 2 == pytest.approx(by)
+    before = [math.hypot(*(env.world.pos[i] - env._slot[i])) for i in OFF if i != 0]
+    _, _, _, _, info = env.step(act(env, 4))  # the passer dribbles; the decision ends at the cap
+    assert info["offence_0"]["event"] == "time_cap"
+    w = env.world
+    for k, i in enumerate(i for i in OFF if i != 0):
+        to_ball = math.atan2(w.ball_pos[1] - w.pos[i, 1], w.ball_pos[0] - w.pos[i, 0])
+        assert abs(math.remainder(to_ball - w.angle[i], 2 * math.pi)) < 0.3  # gazing at the ball
+        assert math.hypot(*(w.pos[i] - env._slot[i])) < before[k]  # closing in on its (moving) corner
+
+
+def test_pass_and_go_runs_toward_the_goal():
+    env = offense5on4_v0.parallel_env()
+    env.reset(seed=0, options={"scene": scene()})
+    x0 = float(env.world.pos[0, 0])
+    _, _, _, _, info = env.step(act(env, info_index(env, "offence_1")))
+    assert info["offence_0"]["event"] == "received"
+    kicked_at = env.world.frame - info["offence_0"]["frames"]
+    assert env._go_until[0] > env.world.frame > kicked_at  # still running: 2 s after the kick
+    assert float(env.world.pos[0, 0]) > x0 + 0.5 and env.world.vel[0, 0] > 1.0
+
+
+def info_index(env, receiver: str) -> int:
+    """The pass action to `receiver` for the current passer (receiver order of its infos)."""
+    return env._info(deciding(env))["receivers"].index(receiver)
+
+
+def test_receiver_order_by_distance():
+    env = offense5on4_v0.parallel_env(receiver_order="distance")
+    mates = [(-1.0, 3.5, 0.0), (-6.0, 4.0, 0.0), (-7.0, -4.0, 0.0), (-1.5, -3.0, 0.0)]
+    _, info = env.reset(seed=0, options={"scene": scene(mates=mates)})
+    assert info["offence_0"]["receivers"] == ["offence_4", "offence_2", "offence_1", "offence_3"]
+
+
+@pytest.mark.parametrize("ban, allowed", [(30.0, False), (0.0, True)])
+def test_defenders_keep_out_of_the_penalty_area_during_the_ban(ban, allowed):
+    # The passer holds the ball inside the penalty area, turned away from the goal; the nearest
+    # defender would go for the ball, unless it may not enter the area.
+    start = scene(passer=(8.0, 2.0, math.pi), defence=[(6.0, 2.0, 0.0), (3.0, 5.5, 0.0), (3.0, -5.5, 0.0),
+                                                        (0.5, -3.0, 0.0)])
+    env = offense5on4_v0.parallel_env(penalty_ban_time=ban)
+    env.reset(seed=0, options={"scene": start})
+    field, w = env.world.field, env.world
+    deepest = []
+    step = w.step
+
+    def watched(commands, modes):
+        step(commands, modes)
+        deepest.append(max(w.s[d][1] for d in DEF))
+
+    w.step = watched
+    env.step(act(env, 4))
+    front = field.half_length - field.penalty_depth  # 6.75
+    if allowed:
+        assert max(deepest) > front + 0.3
+    else:
+        assert max(deepest) < front - 0.2
+
+
+def test_reset_scene_is_validated():
+    env = offense5on4_v0.parallel_env()
+    with pytest.raises(ValueError, match="scene"):
+        env.reset(seed=0, options={"scene": {"offence": [(0, 0, 0)] * 4, "defence": [(1, 1, 0)] * 4, "ball": (0, 0)}})
+    _, info = env.reset(seed=0, options={"trial": 41, "whatever": 1})
+    assert info["offence_0"]["trial"] == 41
+    _, info = env.reset(seed=0)
+    assert info["offence_0"]["trial"] == 42
+
+
+def test_random_start_positions_follow_the_rules():
+    env = offense5on4_v0.parallel_env()
+    field = env.world.field
+    for seed in range(20):
+        env.reset(seed=seed)
+        pos = env.world.pos
+        assert (pos[list(OFF), 0] < -0.5).all() and (pos[list(DEF), 0] > 0.5).all()
+        for d in DEF:
+            assert math.hypot(*pos[d]) > field.centre_radius and not field.in_penalty_area(*pos[d], 1)
+        gaps = [math.hypot(*(pos[i] - pos[j])) for i in range(9) for j in range(i)]
+        assert min(gaps) >= 1.0
+        assert math.hypot(*(env.world.ball_pos - pos[env.passer])) == pytest.approx(REACH)
