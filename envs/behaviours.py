@@ -193,9 +193,13 @@ def turn_and_kick(world: World, i: int, tx: float, ty: float, tol: float = 0.08)
     return go_to(world, i, x, y, aim, ball_mode=mode)
 
 
-def intercept_point(world: World, i: int, horizon: float = 3.0, dt: float = 0.1) -> tuple[float, float]:
+def intercept_point(world: World, i: int, horizon: float = 3.0, tol: float = 0.02) -> tuple[float, float]:
     """Where `intercept` heads: the earliest point of the ball's rolling path robot i reaches in time
-    (the ball itself when it is slow, the path's point at `horizon` s when none is reachable)."""
+    (the ball itself when it is slow, the path's point at `horizon` s when none is reachable).
+
+    Searched by safe steps rather than a fixed grid: while the robot is still a gap g short of the
+    path point at time t, no point before t + g / (robot speed + ball speed) can be reached, so a
+    handful of steps find the earliest point to within `tol` s."""
     p = world.params
     x, y = xy(world, i)
     bx, by, vx, vy = ball(world)
@@ -203,19 +207,17 @@ def intercept_point(world: World, i: int, horizon: float = 3.0, dt: float = 0.1)
     if speed <= 0.3:
         return bx, by
     ux, uy = vx / speed, vy / speed
-    a, vmax, r = 0.5 * p.ball_rolling_decel, p.max_speed, p.robot_radius
-    t_stop = speed / p.ball_rolling_decel
-    # No path point is reachable before the robot could close its distance to the ball at full speed.
-    t = dt * math.floor(max(0.0, math.hypot(bx - x, by - y) - r) / (vmax + speed) / dt)
-    px, py = bx, by
-    while t < horizon:
-        t += dt
+    decel, vmax, r = p.ball_rolling_decel, p.max_speed, p.robot_radius
+    t_stop = speed / decel
+    t = 0.0
+    while True:
         tr = min(t, t_stop)
-        s = speed * tr - a * tr * tr
+        s = speed * tr - 0.5 * decel * tr * tr
         px, py = bx + ux * s, by + uy * s
-        if math.hypot(px - x, py - y) - r <= vmax * t:
+        gap = math.hypot(px - x, py - y) - r - vmax * t
+        if gap <= 0.0 or t >= horizon:
             return px, py
-    return px, py
+        t = min(horizon, t + max(tol, gap / (vmax + max(0.0, speed - decel * tr))))
 
 
 def pass_and_go(world: World, i: int, gx: float, gy: float, stop: float = 2.0) -> Command:

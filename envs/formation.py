@@ -17,8 +17,10 @@ import math
 
 from envs.field import FieldSpec
 
-# Injective maps of k receivers onto the 4 corners, for k = 0..4.
+# Injective maps of k receivers onto the 4 corners, for k = 0..4, and the same as indices into a
+# row-major k × 4 cost list.
 _PERMS = [list(itertools.permutations(range(4), k)) for k in range(5)]
+_PERM_IDX = [[tuple(4 * j + c for j, c in enumerate(p)) for p in perms] for perms in _PERMS]
 
 
 def rectangle_slots(field: FieldSpec, cx: float, cy: float, length: float, width: float,
@@ -35,15 +37,15 @@ def rectangle_slots(field: FieldSpec, cx: float, cy: float, length: float, width
 def assign_slots(positions: list[tuple[float, float]], slots: list[tuple[float, float]]) -> list[int]:
     """Corner index for each of (at most 4) positions: the injective assignment of least total squared
     distance; ties go to the first in `itertools.permutations` order, so it is deterministic."""
-    cost = [(sx - x) ** 2 + (sy - y) ** 2 for x, y in positions for sx, sy in slots]  # row-major, 4 per row
+    c = [(sx - x) ** 2 + (sy - y) ** 2 for x, y in positions for sx, sy in slots]  # row-major, 4 per row
     k = len(positions)
-    if k == 4:  # the usual cases, unrolled
-        best = min(_PERMS[4], key=lambda p: cost[p[0]] + cost[4 + p[1]] + cost[8 + p[2]] + cost[12 + p[3]])
+    if k == 4:  # the usual cases, unrolled (a comprehension, no call per permutation)
+        totals = [c[a] + c[b] + c[d] + c[e] for a, b, d, e in _PERM_IDX[4]]
     elif k == 3:
-        best = min(_PERMS[3], key=lambda p: cost[p[0]] + cost[4 + p[1]] + cost[8 + p[2]])
+        totals = [c[a] + c[b] + c[d] for a, b, d in _PERM_IDX[3]]
     else:
-        best = min(_PERMS[k], key=lambda p: sum(cost[4 * j + c] for j, c in enumerate(p)))
-    return list(best)
+        totals = [sum(c[a] for a in idx) for idx in _PERM_IDX[k]]
+    return list(_PERMS[k][totals.index(min(totals))])
 
 
 def mark_pairs(defenders: list[tuple[float, float]], receivers: list[tuple[float, float]]) -> list[int]:

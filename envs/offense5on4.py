@@ -211,6 +211,7 @@ class Offense5on4Env(SoccerParallelEnv):
         self._ban_frames = frames(opt.penalty_ban_time)
         f, pad = w.field, w.params.robot_radius  # the padded penalty area's bounding box
         self._ban_x, self._ban_y = f.half_length - f.penalty_depth - pad, f.penalty_width / 2.0 + pad
+        self._half_length, self._half_width = f.half_length, f.half_width
         self.trial = -1
         self._cmd: list = [(0.0, 0.0, 0.0)] * w.n_robots
         self._modes = [BALL_FREE] * w.n_robots
@@ -429,11 +430,13 @@ class Offense5on4Env(SoccerParallelEnv):
             for d in DEF:
                 if d in touched or d in region:
                     return "interception"
-        goal = w.ball_goal()
-        if goal == 1:
-            return "goal"
-        if goal == -1 or w.ball_out():
-            return "out"
+        _, bx, by, vx, vy, _ = w.s[BALL]
+        if abs(bx) > self._half_length or abs(by) > self._half_width:  # over a line: the rare case
+            goal = w.ball_goal()
+            if goal == 1:
+                return "goal"
+            if goal == -1 or w.ball_out():
+                return "out"
         if region:
             for j in sorted(region):
                 if j < N_OFF and self._modes[j] == BALL_HOLD and j != self.passer:
@@ -442,7 +445,6 @@ class Offense5on4Env(SoccerParallelEnv):
         if w.frame >= self._limit:
             return "timeout"
         if self.kicker >= 0:
-            _, _, _, vx, vy, _ = w.s[BALL]
             if vx * vx + vy * vy < self.opt.loose_speed ** 2:
                 return "loose"
         elif w.frame - self._decision_start >= self._cap:
