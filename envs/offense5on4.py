@@ -36,11 +36,12 @@ Scripted players (targets replanned every `script_period` frames; commands every
         as a whole to stay `start_inset` m inside the lines; so each receiver keeps the rectangle's
         side lengths to its nearest teammates and the passer stands in the middle. Corners are
         assigned by least total squared travel; while the passer has the ball, a receiver whose way
-        to its corner passes within 1 m of the ball goes round it (`formation.detour`). While a pass rolls their ball device holds (traps) a
-        ball reaching it, and the receiver it was kicked to goes for it (steps into its path,
-        `behaviours.receive`); otherwise (the passer has the ball, or a shot rolls) it is off, so
-        they neither take the ball off the passer nor catch their own team's shot. When the ball
-        rolls with no passer and all five are free, the one nearest to it goes for it.
+        to its corner passes within 1 m of the ball goes round it (`formation.detour`). While a
+        pass rolls their ball device holds (traps) a ball reaching their kick region, and the
+        receiver it was kicked to goes for it (steps into its path, `behaviours.receive`);
+        otherwise (the passer has the ball, or a shot rolls) it is off, so they neither take the
+        ball off the passer nor catch their own team's shot. When the ball rolls with no passer and
+        all five are free, the one nearest to it goes for it.
     Defence: the member nearest to the passer (to the ball while it rolls after a kick) intercepts
         the ball (`behaviours.intercept_point`: the earliest reachable point of its rolling path, the
         ball itself when slow); each other member blocks a receiver, standing `mark_gap` m from it on
@@ -48,14 +49,16 @@ Scripted players (targets replanned every `script_period` frames; commands every
         first `penalty_ban_time` s of an episode (set it >= `max_time` for the whole episode) no
         defender target lies inside the penalty area grown by a robot radius (targets are moved to
         its nearest edge) and no defender's way cuts through it (it goes round by the front corner,
-        `formation.around_area`). Defenders' devices hold the ball, which counts as an interception anyway.
+        `formation.around_area`); only a push by another robot can move one in. Defenders' devices
+        hold the ball, which counts as an interception anyway.
 
 Decisions are semi-Markov: a `step` runs physics frames until the next decision is due or the episode
-ends. A decision is due when (a) an offence player traps the ball (a pass received: the receiver
-now holds the ball and is the passer; or, before the kick, a teammate took a loose ball), (b) the
-kicked ball rolls slower than `loose_speed` m/s unclaimed, or (c) `decision_time` s pass before the
-passer kicks (a dribble that goes on, a kick that does not come off). After a kick the step lasts
-until the ball is trapped, slows down, or the episode ends.
+ends. A decision is due when (a) after a kick an offence player traps the ball in its kick region
+(a pass received: the receiver now holds the ball and is the passer), (b) the kicked ball rolls
+slower than `loose_speed` m/s unclaimed (the attacker nearest to it is the next passer), or (c)
+`decision_time` s pass before the passer kicks (a dribble that goes on, a kick that does not come
+off). After a kick the step lasts until the ball is trapped, slows down, or the episode ends, so
+every step is bounded by `decision_time` plus the ball's roll (and by `max_time`).
 
 Observation of offence_i (float32, 36; egocentric; bearings rad ccw from the heading in (-pi, pi],
 distances m clipped to the omni camera's 12 m; names in `OBS_NAMES`)
@@ -85,8 +88,8 @@ End: success = ball in the blue goal; failure = a defender touches or traps the 
     out of the field (over a line outside the blue goal's mouth, or into the yellow goal)
     (termination) or `max_time` s pass (truncation).
 Info per agent: "frames" (physics frames the step advanced), "passes" (completed passes so far),
-    "passer" (True for the agent deciding next), "event" (why the step ended: "start", "received",
-    "taken", "loose", "time_cap", "goal", "interception", "out", "timeout"), "trial", "outcome" (at
+    "passer" (True for the agent deciding next), "event" (why the step ended: "start" after reset,
+    "received", "loose", "time_cap", "goal", "interception", "out", "timeout"), "trial", "outcome" (at
     the end); offence agents also "receivers" (teammates' agent names in receiver order), defence
     agents "role" ("intercept" or "block").
 Reset options: {"trial": k} sets the trial counter; {"scene": {"offence": 5 × (x, y, heading),
@@ -320,8 +323,6 @@ class Offense5on4Env(SoccerParallelEnv):
             r = opt.reward_dribble if a == DRIBBLE_SHOOT else 0.0
         if self.outcome is None:
             self._begin_decision()
-        else:
-            self.decider = -1
         rd = -r if opt.defence_reward == "negative" else 0.0
         rewards = {ag: (r if ag in OFFENCE_AGENTS else rd) for ag in self.agents}
         truncated = event == "timeout"
@@ -437,11 +438,11 @@ class Offense5on4Env(SoccerParallelEnv):
                 return "goal"
             if goal == -1 or w.ball_out():
                 return "out"
-        if region:
+        if region and self.kicker >= 0:  # before the kick only the passer's device is on
             for j in sorted(region):
-                if j < N_OFF and self._modes[j] == BALL_HOLD and j != self.passer:
+                if j < N_OFF and self._modes[j] == BALL_HOLD:
                     self._holder = j
-                    return "received" if self.kicker >= 0 else "taken"
+                    return "received"
         if w.frame >= self._limit:
             return "timeout"
         if self.kicker >= 0:
@@ -459,11 +460,13 @@ class Offense5on4Env(SoccerParallelEnv):
         i = AGENT_BODY[agent]
         me = (s[i][1], s[i][2], s[i][0])
         ball = (s[BALL][1], s[BALL][2])
-        near = lambda bodies: sorted(bodies, key=lambda j: ((s[j][1] - me[0]) ** 2 + (s[j][2] - me[1]) ** 2, j))  # noqa: E731
+        def near(bodies):  # nearest first, ties to the lower index
+            return sorted(bodies, key=lambda j: ((s[j][1] - me[0]) ** 2 + (s[j][2] - me[1]) ** 2, j))
+
         hx, gw = f.half_length, f.goal_width / 2.0
         out: list[float] = []
         if i < N_OFF:
-            out.append(1.0 if i == self.decider else 0.0)
+            out.append(1.0 if i == self.decider and self.outcome is None else 0.0)
             sen.normal(out, me, ball, rng)
             sen.omni(out, me, ball, rng)
             for j in self._orders[i] + near(DEF):
