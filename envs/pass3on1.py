@@ -105,6 +105,7 @@ class Pass3on1Options:
 
 class Pass3on1Env(SoccerParallelEnv):
     possible_agents = ["passer_0", "interceptor_0"]
+    OBS_NAMES = OBS_NAMES
 
     def __init__(self, **options):
         self.opt = opt = parse_options(Pass3on1Options, options)

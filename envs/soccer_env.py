@@ -21,6 +21,7 @@ class SoccerParallelEnv(ParallelEnv):
     truncated)`."""
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 30}
+    OBS_NAMES: dict[str, tuple[str, ...]] = {}  # per agent: the name of every observation entry
     world: World
     colours: list[tuple[int, int, int]]
 
@@ -41,6 +42,10 @@ class SoccerParallelEnv(ParallelEnv):
     @functools.lru_cache(maxsize=None)
     def action_space(self, agent: str) -> spaces.Discrete:
         return spaces.Discrete(self._n_actions[agent])
+
+    def observation_names(self, agent: str) -> tuple[str, ...]:
+        """Names of the entries of `agent`'s observation vector, index by index."""
+        return self.OBS_NAMES[agent]
 
     def _check_actions(self, actions: dict) -> dict[str, int]:
         checked = {}

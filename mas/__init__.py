@@ -1,13 +1,14 @@
 """mas: the tabular modular learning system (forward models, DP planners, reliability gate).
 
-Public API: ``ForwardModel``, ``Planner``, ``LearningModule``, ``ModularAgent``, ``Transition``,
+Public API: ``Discretizer`` (observation -> state), ``ForwardModel``, ``Planner``, ``LearningModule``, ``ModularAgent``, ``Transition``,
 ``save``, ``load``, ``CorruptSnapshotError``.  Pure numpy/scipy: no physics, Ray or torch here.
 """
+from mas.abstraction import Discretizer
 from mas.forward_model import ForwardModel, Transition
 from mas.modular_agent import ModularAgent
 from mas.module import LearningModule
 from mas.persist import CorruptSnapshotError, load, save
 from mas.planner import Planner
 
-__all__ = ["ForwardModel", "Planner", "LearningModule", "ModularAgent", "Transition",
+__all__ = ["Discretizer", "ForwardModel", "Planner", "LearningModule", "ModularAgent", "Transition",
            "save", "load", "CorruptSnapshotError"]

@@ -27,7 +27,7 @@ class RandomAlgoConfig(AlgoConfig):
 def run(config: ExperimentConfig, ctx: RunContext) -> None:
     env = make_env(config.game)
     try:
-        with tqdm(total=config.trials, desc=f"{config.game.name} random", unit="trial") as bar:
+        with tqdm(total=config.trials, desc=f"{config.game.name} random", unit="trial", disable=None) as bar:
             for k in range(config.trials):
                 start = time.perf_counter()
                 result = run_episode(env, RandomPolicy(env, config.seed, k), seed=config.seed + k)

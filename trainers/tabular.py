@@ -1,0 +1,190 @@
+"""Wiring of the tabular learners (mas) to a game (envs): config, per-agent learners, one episode.
+
+One `TabularTeam` holds, for every learning agent of a game, a `mas.Discretizer` (observation ->
+state) and a `mas.ModularAgent` (modules + gate). `play_episode` runs one episode with it: the
+agents act epsilon-greedily on their selected module, keep an action while their abstract state
+does not change (up to `hold` env steps), observe each such semi-Markov transition with its summed
+reward and its duration in simulated seconds, and (when learning) re-plan between episodes. Agents the
+config does not list play action 0 (in these games: "follow the script").
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, field
+import math
+import time
+from typing import Any, Literal, Optional
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from mas import Discretizer, ModularAgent
+from trainers.config import StrictModel
+
+
+class FeatureConfig(StrictModel):
+    """One state variable: an observation entry, or the angle between two bearings, binned by `edges`."""
+
+    obs: Optional[str] = Field(None, description="Observation entry to bin (see the game's OBS_NAMES).")
+    angle: Optional[list[str]] = Field(None, description="Two bearing entries [a, b]: bins wrap(b - a).")
+    edges: list[float] = Field(description="Ascending bin edges; k edges give k + 1 bins.")
+    hidden_when: Optional[str] = Field(None, description="Entry that is 0 when the feature is unseen "
+                                       "(an extra 'not seen' bin).")
+
+    @model_validator(mode="after")
+    def _one_source(self):
+        if (self.obs is None) == (self.angle is None):
+            raise ValueError("give exactly one of 'obs' or 'angle'")
+        return self
+
+    def spec(self) -> dict[str, Any]:
+        return self.model_dump(exclude_none=True)
+
+
+class LearnerConfig(StrictModel):
+    """A modular learner (paper §2.2): forward-model modules, reliability gate, module assignment."""
+
+    state: list[FeatureConfig] = Field(description="State abstraction: the features, most significant first.")
+    max_modules: int = Field(1, ge=1, description="Upper bound on learning modules; 1 = monolithic.")
+    window: int = Field(10, ge=1, description="Transitions over which the gate compares module predictions.")
+    selection: Literal["hard", "soft"] = Field("hard", description="hard: best module; soft: MOSAIC mix.")
+    temperature: float = Field(1.0, gt=0, description="Soft selection temperature.")
+    spawn_threshold: float = Field(0.1, gt=0, lt=1, description="A transition is unexplained when the best "
+                                   "module's geometric-mean window likelihood is below this.")
+    patience: int = Field(10, ge=1, description="Unexplained transitions in a row before a new module.")
+    min_experience: float = Field(100.0, ge=0, description="Transitions every module must have learned "
+                                  "before a new one may be assigned.")
+    min_visits: float = Field(2.0, ge=0, description="Visits of (s, a) before its prediction counts in the fit.")
+    gamma: float = Field(0.5, gt=0, le=1, description="Discount per simulated second (semi-Markov: "
+                         "gamma ** duration).")
+    prior: float = Field(1.0, gt=0, description="Dirichlet pseudo-count of the forward model's prior.")
+    q_init: float = Field(0.0, description="Initial Q of unvisited (s, a); > 0 is optimism (exploration).")
+    n_backups: int = Field(30, ge=0, description="Prioritized-sweeping Q backups per observed transition.")
+    episode_backups: int = Field(1000, ge=0, description="Extra prioritized-sweeping backups between "
+                                 "episodes (finishes propagating the episode's outcome).")
+    epsilon: float = Field(0.1, ge=0, le=1, description="Random-action probability while training.")
+    hold: int = Field(1, ge=1, description="Keep an action for up to this many env steps while the "
+                      "abstract state stays the same (Asada's remedy for the state-action deviation "
+                      "problem); the transition is observed when the state changes or the hold ends.")
+    clear_window_each_episode: bool = Field(False, description="Forget the gate window at each episode "
+                                            "start (judge each episode afresh).")
+
+    def agent_kwargs(self) -> dict[str, Any]:
+        return dict(max_modules=self.max_modules, window=self.window, selection=self.selection,
+                    temperature=self.temperature, spawn_threshold=self.spawn_threshold, patience=self.patience,
+                    min_experience=self.min_experience, min_visits=self.min_visits, gamma=self.gamma,
+                    prior=self.prior, q_init=self.q_init, n_backups=self.n_backups)
+
+
+def episode_seed(seed: int, trial: int) -> int:
+    """Env seed of trial `trial` of a run seeded `seed` (independent streams across seeds)."""
+    return int(np.random.SeedSequence((seed, trial)).generate_state(1)[0])
+
+
+@dataclass
+class EpisodeStats:
+    outcome: str
+    passes: int
+    frames: int
+    steps: int
+    info: dict[str, Any]
+    agents: dict[str, dict[str, Any]] = field(default_factory=dict)
+    learner_s: float = 0.0
+    env_s: float = 0.0
+
+
+class TabularTeam:
+    """The learning agents of one game, each a Discretizer + ModularAgent."""
+
+    def __init__(self, env, learners: dict[str, LearnerConfig], seed: int):
+        self.configs = learners
+        self.discretizers: dict[str, Discretizer] = {}
+        self.agents: dict[str, ModularAgent] = {}
+        for name, cfg in learners.items():
+            if name not in env.possible_agents:
+                raise ValueError(f"algo.learners.{name}: not an agent of this game "
+                                 f"(agents: {list(env.possible_agents)})")
+            try:
+                disc = Discretizer(env.observation_names(name), [f.spec() for f in cfg.state])
+            except ValueError as err:
+                raise ValueError(f"algo.learners.{name}.state: {err}") from err
+            self.discretizers[name] = disc
+            self.agents[name] = ModularAgent(disc.n_states, env.action_space(name).n, **cfg.agent_kwargs())
+        self.rng = np.random.default_rng(np.random.SeedSequence((seed, 0x7AB)))
+        self.frame_dt = env.world.params.frame_dt
+
+    def set_learning(self, learning: bool) -> None:
+        for agent in self.agents.values():
+            agent.learning = learning
+
+    def export(self) -> dict[str, Any]:
+        return {name: agent.export() for name, agent in self.agents.items()}
+
+    def load(self, snapshot: dict[str, Any]) -> None:
+        for name in self.agents:
+            if name not in snapshot:
+                raise ValueError(f"tables have no learner {name!r} (have {sorted(snapshot)})")
+            self.agents[name] = ModularAgent.from_snapshot(snapshot[name])
+
+    def play_episode(self, env, seed: int, options: dict | None = None,
+                     epsilon: dict[str, float] | None = None) -> EpisodeStats:
+        """One episode; learners observe (and learn, if learning) every transition."""
+        t0 = time.perf_counter()
+        learner_s = 0.0
+        obs, info = env.reset(seed=seed, options=options)
+        eps = {n: (c.epsilon if epsilon is None else epsilon.get(n, c.epsilon)) for n, c in self.configs.items()}
+        for name, agent in self.agents.items():
+            agent.new_episode(clear_window=self.configs[name].clear_window_each_episode)
+        states = {n: d(obs[n]) for n, d in self.discretizers.items()}
+        held = {n: None for n in self.agents}  # per learner: [action, reward so far, tau so far, steps]
+        used = {n: Counter() for n in self.agents}
+        errors = {n: [] for n in self.agents}
+        frames = steps = 0
+        last: dict[str, Any] = {}
+        while env.agents:
+            t = time.perf_counter()
+            actions = {a: 0 for a in env.agents}
+            for name, agent in self.agents.items():
+                if held[name] is None:
+                    held[name] = [agent.act(states[name], eps[name], self.rng), 0.0, 0.0, 0]
+                actions[name] = held[name][0]
+            learner_s += time.perf_counter() - t
+            obs, rewards, terms, truncs, infos = env.step(actions)
+            last = infos[env.possible_agents[0]]
+            frames += last["frames"]
+            steps += 1
+            t = time.perf_counter()
+            tau = last["frames"] * self.frame_dt
+            ended = not env.agents
+            for name, agent in self.agents.items():
+                h = held[name]
+                h[1] += float(rewards[name])
+                h[2] += tau
+                h[3] += 1
+                s2 = self.discretizers[name](obs[name])
+                if s2 == states[name] and not ended and h[3] < self.configs[name].hold:
+                    continue  # same abstract state: keep the action going
+                selected = agent.observe(states[name], h[0], h[1], s2, h[2], bool(terms[name]))
+                used[name][selected] += 1
+                if not math.isnan(agent.last_prediction_error):
+                    errors[name].append(agent.last_prediction_error)
+                states[name], held[name] = s2, None
+            learner_s += time.perf_counter() - t
+        t = time.perf_counter()
+        for name, agent in self.agents.items():
+            if agent.learning:
+                agent.replan(self.configs[name].episode_backups)  # propagate the outcome between episodes
+        learner_s += time.perf_counter() - t
+        per_agent = {}
+        for name, agent in self.agents.items():
+            per_agent[name] = {
+                "module": used[name].most_common(1)[0][0] if used[name] else agent.selected,
+                "module_steps": [used[name][k] for k in range(agent.n_modules)],
+                "n_modules": agent.n_modules,
+                "reliability": [round(r, 6) for r in agent.reliabilities()],
+                "prediction_error": round(float(np.mean(errors[name])), 6) if errors[name] else None,
+            }
+        return EpisodeStats(outcome=last["outcome"], passes=int(last.get("passes", 0)), frames=frames, steps=steps,
+                            info=last, agents=per_agent, learner_s=learner_s,
+                            env_s=time.perf_counter() - t0 - learner_s)
