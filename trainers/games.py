@@ -9,15 +9,15 @@ run folder.
 from __future__ import annotations
 
 import importlib
-from typing import TYPE_CHECKING, Any, Literal, get_args
+from typing import TYPE_CHECKING, Any, Literal
+
+from envs import GAMES as GAME_MODULES  # the games' own registry: name -> module of parallel_env
 
 if TYPE_CHECKING:  # pragma: no cover
     from trainers.config import GameConfig
 
-GameName = Literal["pass3on1", "offense5on4"]
+GameName = Literal[tuple(GAME_MODULES)]  # type: ignore[valid-type]
 """Names of the registered games (the ``game.name`` of a config)."""
-
-GAME_MODULES: dict[str, str] = {name: f"envs.{name}_v0" for name in get_args(GameName)}
 
 
 def make_env(game: GameConfig, **extra: Any):
