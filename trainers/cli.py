@@ -46,6 +46,28 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench(args: argparse.Namespace) -> int:
+    import runpy
+    from pathlib import Path
+
+    folder = Path(__file__).resolve().parents[1] / "benchmarks"
+    scripts = sorted(p.stem for p in folder.glob("*.py")) if folder.is_dir() else []
+    if not scripts:
+        raise ConfigError(f"bench: no benchmarks/ folder beside the package ({folder}); run from a checkout")
+    if args.name is None:
+        print("\n".join(scripts))
+        return 0
+    if args.name not in scripts:
+        raise ConfigError(f"bench: unknown benchmark {args.name!r}; available: {', '.join(scripts)}")
+    saved = sys.argv
+    sys.argv = [str(folder / f"{args.name}.py"), *args.args]
+    try:
+        runpy.run_path(sys.argv[0], run_name="__main__")
+    finally:
+        sys.argv = saved
+    return 0
+
+
 def _not_implemented(name: str) -> Handler:
     def handler(args: argparse.Namespace) -> int:
         print(f"mas {name}: not implemented yet", file=sys.stderr)
@@ -82,8 +104,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="FILE.gif")
     p.set_defaults(handler=_not_implemented("watch"))
 
-    p = sub.add_parser("bench", help="run the speed benchmarks")
-    p.set_defaults(handler=_not_implemented("bench"))
+    p = sub.add_parser("bench", help="run a speed benchmark from benchmarks/ (e.g. env_speed)")
+    p.add_argument("name", nargs="?", metavar="NAME", help="benchmark script name; omit to list them")
+    p.add_argument("args", nargs=argparse.REMAINDER, help="arguments passed to the benchmark")
+    p.set_defaults(handler=cmd_bench)
     return parser
 
 
