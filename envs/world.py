@@ -117,7 +117,9 @@ class World:
         self._ball = ball
         self._add_walls(space)
         space.on_collision(_ROBOT, _BALL, begin=self._on_touch)
-        space.on_collision(_KICK, _BALL, pre_solve=self._on_region)
+        # begin/separate fire only when the overlap starts or ends (pre_solve would call into Python
+        # every substep while a robot holds the ball).
+        space.on_collision(_KICK, _BALL, begin=self._on_region_enter, separate=self._on_region_leave)
         self.space = space
         self._cp_space = space._space
         self._check_body_order()
@@ -127,6 +129,7 @@ class World:
         self.frame = 0
         self.last_touch = -1
         self.touched, self.in_region, self.kicked_by = set(), set(), -1
+        self._overlap: set[int] = set()  # kick regions overlapping the ball right now
         self._read_state()
 
     def _add_walls(self, space: pymunk.Space) -> None:
@@ -163,9 +166,18 @@ class World:
         self.touched.add(i)
         self.last_touch = i
 
-    def _on_region(self, arbiter: pymunk.Arbiter, space, data) -> None:
-        region = arbiter.shapes[0] if arbiter.shapes[0].collision_type == _KICK else arbiter.shapes[1]
-        self.in_region.add(self._shape_robot[region])
+    def _region_robot(self, arbiter: pymunk.Arbiter) -> int:
+        a, b = arbiter.shapes
+        return self._shape_robot[a if a.collision_type == _KICK else b]
+
+    def _on_region_enter(self, arbiter: pymunk.Arbiter, space, data) -> None:
+        i = self._region_robot(arbiter)
+        self._overlap.add(i)
+        self.in_region.add(i)  # counts for this frame even if the ball leaves again within it
+
+    def _on_region_leave(self, arbiter: pymunk.Arbiter, space, data) -> None:
+        if space is self.space:  # an old space being freed after a reset also reports separations
+            self._overlap.discard(self._region_robot(arbiter))
 
     # ------------------------------------------------------------------------------- simulation
     def _read_state(self) -> None:
@@ -186,7 +198,7 @@ class World:
         p = self.params
         n = self.n_robots
         dt = p.frame_dt
-        self.touched, self.in_region, self.kicked_by = set(), set(), -1
+        self.touched, self.in_region, self.kicked_by = set(), set(self._overlap), -1
         # Plain-float loop: for a handful of robots it is several times faster than numpy.
         st, out = self.s, self._out
         vmax, acc, wmax, wacc = p.max_speed, p.max_accel * dt, p.max_turn, p.max_turn_accel * dt
