@@ -19,10 +19,15 @@ Passer actions (macro actions, each a closed-loop behaviour with ball gazing)
           receiver's position led by its velocity × flight time × `pass_lead` (flight time = distance /
           kick speed); without it, approach the ball and kick.
     4     dribble-shoot: dribble (ball device holding) toward the blue goal's centre until within
-          `shoot_distance` m of it or a defender comes within `dribble_stop_distance` m, then shoot at
-          the open part of the mouth: of 5 points spread between the posts, the one whose shot line
-          passes farthest from every other robot, turned about the shooter by an aim error drawn
-          from N(0, `shot_noise`²) rad (so long shots miss more often, as a real kicker's would).
+          `shoot_distance` m of it, or until a defender comes within `dribble_stop_distance` m while
+          the goal is within `shot_range` m (farther out a pressed dribbler keeps dribbling; set
+          `shot_range` to inf to shoot whenever pressed), then shoot at the open part of the mouth:
+          of 5 points spread between the posts, the one whose shot line passes farthest from every
+          other robot, turned about the shooter by an aim error drawn from N(0, `shot_noise`²) rad
+          (so long shots miss more often, as a real kicker's would).
+          Why `shot_range`: the scripted defence never guards the goal, so with shots from anywhere
+          dribble-shoot alone scored 25 % and random play 10 % (paper: 2 %); with 10 m, random play
+          gives about 3 % success, 92 % failure, 5 % draw, always dribble-shoot 9 %.
 Receiver order (`receiver_order`, fixed at each decision, the same in the observation, the action
     and `infos[agent]["receivers"]`): "bearing" (default) = by bearing from the player's heading,
     clockwise-most first: receiver 1 is the one most to its right, receiver 4 most to its left;
@@ -61,7 +66,7 @@ off). After a kick the step lasts until the ball is trapped, slows down, or the 
 every step is bounded by `decision_time` plus the ball's roll (and by `max_time`).
 
 Observation of offence_i (float32, 36; egocentric; bearings rad ccw from the heading in (-pi, pi],
-distances m clipped to the omni camera's 12 m; names in `OBS_NAMES`)
+distances m clipped to the omni camera's 12 m; names in `OBS_NAMES` / `observation_names(agent)`)
     0 is the passer (1/0)
     1 ball visible on the normal camera (1/0)   2 ball u on the image (+1 left edge)
     3 ball v on the image (+1 top/far, -1 bottom/near)          4, 5 omni ball bearing, distance
@@ -136,8 +141,8 @@ def _pairs(prefix: str, n: int) -> tuple[str, ...]:
 
 _BALL_OBS = ("ball_visible", "ball_u", "ball_v", "ball_bearing", "ball_distance")
 _ODOMETRY = ("speed_forward", "speed_left", "turn_rate")
-# Names of the observation entries, index by index (the docstring above documents them).
-OBS_NAMES = {
+# Names of the observation entries, index by index (the docstring above documents them), per team ...
+TEAM_OBS_NAMES = {
     "offence": ("is_passer",) + _BALL_OBS + _pairs("receiver", 4) + _pairs("defender", 4)
     + ("goal_bearing", "goal_distance", "goal_left_post_bearing", "goal_left_post_distance",
        "goal_right_post_bearing", "goal_right_post_distance", "own_goal_bearing", "own_goal_distance")
@@ -146,6 +151,8 @@ OBS_NAMES = {
     + _pairs("teammate", 3) + ("own_goal_bearing", "own_goal_distance", "other_goal_bearing", "other_goal_distance")
     + _ODOMETRY + ("penalty_ban", "time_left"),
 }
+# ... and per agent, as `SoccerParallelEnv.observation_names` reads them.
+OBS_NAMES = {a: TEAM_OBS_NAMES["offence" if a in OFFENCE_AGENTS else "defence"] for a in AGENT_BODY}
 
 
 @dataclass(frozen=True)
@@ -162,6 +169,7 @@ class Offense5on4Options:
     shoot_distance: float = 4.0  # m from the goal centre at which a dribble turns into a shot
     dribble_stop_distance: float = 1.5  # m: a defender this close to the dribbler makes it shoot
     shot_noise: float = 0.08  # rad, std of a shot's aim error (drawn once per shot, seeded)
+    shot_range: float = 10.0  # m: a pressed dribbler farther than this from the goal keeps dribbling
     penalty_ban_time: float = 10.0  # s from the start during which defenders keep out of the penalty area
     mark_gap: float = 0.8  # m between a blocking defender and its receiver
     loose_speed: float = 0.3  # m/s below which an unclaimed kicked ball means the next decision
@@ -194,6 +202,7 @@ class Offense5on4Options:
 
 class Offense5on4Env(SoccerParallelEnv):
     possible_agents = OFFENCE_AGENTS + DEFENCE_AGENTS
+    OBS_NAMES = OBS_NAMES
 
     def __init__(self, **options):
         self.opt = opt = parse_options(Offense5on4Options, options)
@@ -203,8 +212,7 @@ class Offense5on4Env(SoccerParallelEnv):
                                SensorNoise(opt.noise_image, opt.noise_bearing, opt.noise_distance))
         self._noisy = self.sensors.noise.enabled
         self.colours = [MAGENTA] * N_OFF + [CYAN] * N_DEF
-        self._obs_size = {a: len(OBS_NAMES["offence" if a in OFFENCE_AGENTS else "defence"])
-                          for a in self.possible_agents}
+        self._obs_size = {a: len(names) for a, names in OBS_NAMES.items()}
         self._n_actions = {a: 5 if a in OFFENCE_AGENTS else 1 for a in self.possible_agents}
         dt = w.params.frame_dt
         frames = lambda s: int(round(s / dt))  # noqa: E731
@@ -410,9 +418,10 @@ class Offense5on4Env(SoccerParallelEnv):
             return bh.turn_and_kick(w, P, rx + s[r][3] * lead, ry + s[r][4] * lead)
         gx = w.field.half_length
         if not self.shooting:
-            near_goal = math.hypot(gx - px, py) < opt.shoot_distance
+            dist = math.hypot(gx - px, py)
+            near_goal = dist < opt.shoot_distance
             lim = opt.dribble_stop_distance ** 2
-            pressed = any((s[d][1] - px) ** 2 + (s[d][2] - py) ** 2 < lim for d in DEF)
+            pressed = dist < opt.shot_range and any((s[d][1] - px) ** 2 + (s[d][2] - py) ** 2 < lim for d in DEF)
             if not (near_goal or pressed):
                 return bh.dribble_to(w, P, gx, 0.0)
             self.shooting = True

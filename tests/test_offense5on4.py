@@ -61,8 +61,9 @@ def test_agents_spaces_and_observation_names():
     for a in env.possible_agents:
         team = "offence" if a.startswith("offence") else "defence"
         assert env.action_space(a).n == (5 if team == "offence" else 1)
-        assert env.observation_space(a).shape == (len(OBS_NAMES[team]),)
-    assert len(OBS_NAMES["offence"]) == 36 and len(OBS_NAMES["defence"]) == 31
+        assert env.observation_space(a).shape == (len(OBS_NAMES[a]),) and env.observation_names(a) == OBS_NAMES[a]
+        assert OBS_NAMES[a][0] == ("is_passer" if team == "offence" else "is_interceptor")
+    assert len(OBS_NAMES["offence_0"]) == 36 and len(OBS_NAMES["defence_3"]) == 31
     obs, info = env.reset(seed=4)
     passers = [a for a in env.agents if info[a]["passer"]]
     assert passers == [deciding(env)]  # exactly one decider: the attacker nearest to the ball
@@ -78,7 +79,7 @@ def test_agents_spaces_and_observation_names():
         else:
             assert flag == (1.0 if info[a]["role"] == "intercept" else 0.0)
     assert sum(info[a]["role"] == "intercept" for a in env.agents if a.startswith("defence")) == 1
-    assert obs["offence_0"][OBS_NAMES["offence"].index("time_left")] == pytest.approx(30.0)
+    assert obs["offence_0"][OBS_NAMES["offence_0"].index("time_left")] == pytest.approx(30.0)
 
 
 def test_out_of_space_action_raises():
