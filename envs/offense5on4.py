@@ -191,7 +191,7 @@ class Offense5on4Options:
             if getattr(self, name) <= 0:
                 raise ValueError(f"option {name!r} must be > 0")
         for name in ("pass_and_go_time", "shoot_distance", "dribble_stop_distance", "penalty_ban_time",
-                     "mark_gap", "start_gap", "min_separation", "pass_lead", "shot_noise"):
+                     "mark_gap", "start_gap", "min_separation", "pass_lead", "shot_noise", "shot_range"):
             if getattr(self, name) < 0:
                 raise ValueError(f"option {name!r} must be >= 0")
         if self.script_period < 1:
