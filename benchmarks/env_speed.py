@@ -16,12 +16,15 @@ import time
 import numpy as np
 
 import envs
+from envs.world import _cp_space_step
 
 
-def bare_step_seconds(space, dt: float, repeats: int = 20000) -> float:
+def bare_step_seconds(world, dt: float, repeats: int = 20000) -> float:
+    """One `cpSpaceStep` of the scene, called the way `World.step` calls it (no pymunk wrapper)."""
+    step, space = _cp_space_step, world._cp_space
     t = time.perf_counter()
     for _ in range(repeats):
-        space.step(dt)
+        step(space, dt)
     return (time.perf_counter() - t) / repeats
 
 
@@ -46,7 +49,7 @@ def measure(name: str, decisions: int, seed: int = 0) -> dict:
     if not env.agents:
         env.reset(seed=seed + episode + 1)
         env.step({a: 0 for a in env.agents})
-    bare = bare_step_seconds(env.world.space, p.frame_dt / p.substeps)
+    bare = bare_step_seconds(env.world, p.frame_dt / p.substeps)
     frame_s = wall / frames
     return {
         "game": name,

@@ -111,23 +111,8 @@ def block_pass_way(world: World, i: int, rx: float, ry: float, fraction: float =
 
 def intercept(world: World, i: int, horizon: float = 3.0) -> Command:
     """Move to the earliest point of the ball's rolling path the robot can reach in time."""
-    p = world.params
-    x, y = xy(world, i)
-    bx, by, vx, vy = ball(world)
-    speed = math.hypot(vx, vy)
-    gx, gy = bx, by
-    if speed > 0.3:
-        ux, uy = vx / speed, vy / speed
-        t, dt = 0.0, 0.1
-        while t < horizon:
-            t += dt
-            s = max(0.0, speed * t - 0.5 * p.ball_rolling_decel * t * t)
-            px, py = bx + ux * s, by + uy * s
-            if math.hypot(px - x, py - y) - p.robot_radius <= p.max_speed * t:
-                gx, gy = px, py
-                break
-        else:
-            gx, gy = px, py
+    gx, gy = intercept_point(world, i, horizon)
+    bx, by = xy(world, world.n_robots)
     return go_to(world, i, gx, gy, face_point(world, i, bx, by))
 
 

@@ -9,10 +9,10 @@ the other (x > `start_gap`), outside the centre circle and outside its (padded) 
 ball lies at the ball device of a random offence player, which is therefore the first passer.
 
 Agents
-    offence_0..4  Discrete(5) each. The passer, the offence player nearest to the ball when a decision
+    offense_0..4  Discrete(5) each. The passer, the offence player nearest to the ball when a decision
                   is due, decides: only its action is applied; the others' actions are validated and
                   ignored (`infos[agent]["passer"]` is True for the deciding one).
-    defence_0..3  Discrete(1): scripted (their action 0 is ignored).
+    defense_0..3  Discrete(1): scripted (their action 0 is ignored).
 
 Passer actions (macro actions, each a closed-loop behaviour with ball gazing)
     0..3  pass to receiver 1..4: with the ball held, turn on the spot carrying it and kick toward the
@@ -65,7 +65,7 @@ slower than `loose_speed` m/s unclaimed (the attacker nearest to it is the next 
 off). After a kick the step lasts until the ball is trapped, slows down, or the episode ends, so
 every step is bounded by `decision_time` plus the ball's roll (and by `max_time`).
 
-Observation of offence_i (float32, 36; egocentric; bearings rad ccw from the heading in (-pi, pi],
+Observation of offense_i (float32, 36; egocentric; bearings rad ccw from the heading in (-pi, pi],
 distances m clipped to the omni camera's 12 m; names in `OBS_NAMES` / `observation_names(agent)`)
     0 is the passer (1/0)
     1 ball visible on the normal camera (1/0)   2 ball u on the image (+1 left edge)
@@ -76,14 +76,14 @@ distances m clipped to the omni camera's 12 m; names in `OBS_NAMES` / `observati
     28, 29 yellow goal centre (own goal)
     30 own forward speed  31 own leftward speed (m/s)  32 own turn rate (rad/s)
     33 ball at own ball device (1/0)    34 kicker charged (1/0)    35 time left in the episode (s)
-Observation of defence_j (float32, 31)
+Observation of defense_j (float32, 31)
     0 is the interceptor (1/0)   1..3 ball (visible, u, v) on the normal camera   4, 5 omni ball
     6, 7 omni passer (the player deciding next)   8..15 the other 4 attackers, nearest first
     16..21 the 3 defence teammates, nearest first
     22, 23 blue goal centre (own goal)   24, 25 yellow goal centre
     26..28 own forward, leftward speed and turn rate   29 penalty-area ban active (1/0)   30 time left
 
-Rewards (to every offence agent; defence agents get the negative, or 0 with `defence_reward="zero"`),
+Rewards (to every offence agent; defence agents get the negative, or 0 with `defense_reward="zero"`),
     one per step, the first that applies: `reward_goal` (+10) ball in the blue goal (success, ends);
     `reward_interception` (-1) a defender touched or trapped the ball (failure, ends); 0 for a draw;
     `reward_pass` (0.1) a pass completed during the step (the ball trapped by a teammate of the
@@ -97,8 +97,8 @@ Info per agent: "frames" (physics frames the step advanced), "passes" (completed
     "received", "loose", "time_cap", "goal", "interception", "out", "timeout"), "trial", "outcome" (at
     the end); offence agents also "receivers" (teammates' agent names in receiver order), defence
     agents "role" ("intercept" or "block").
-Reset options: {"trial": k} sets the trial counter; {"scene": {"offence": 5 × (x, y, heading),
-    "defence": 4 × (x, y, heading), "ball": (x, y), "ball_vel": (vx, vy) (optional)}} places everything
+Reset options: {"trial": k} sets the trial counter; {"scene": {"offense": 5 × (x, y, heading),
+    "defense": 4 × (x, y, heading), "ball": (x, y), "ball_vel": (vx, vy) (optional)}} places everything
     (scripted test situations). Other reset keys are ignored (PettingZoo's API test passes arbitrary
     ones); construction options, by contrast, are all checked.
 
@@ -129,8 +129,8 @@ OFF = tuple(range(N_OFF))
 DEF = tuple(range(N_OFF, N_OFF + N_DEF))
 BALL = N_OFF + N_DEF
 DRIBBLE_SHOOT = 4
-OFFENCE_AGENTS = [f"offence_{i}" for i in range(N_OFF)]
-DEFENCE_AGENTS = [f"defence_{j}" for j in range(N_DEF)]
+OFFENCE_AGENTS = [f"offense_{i}" for i in range(N_OFF)]
+DEFENCE_AGENTS = [f"defense_{j}" for j in range(N_DEF)]
 AGENT_BODY = {**{a: i for i, a in enumerate(OFFENCE_AGENTS)}, **{a: N_OFF + j for j, a in enumerate(DEFENCE_AGENTS)}}
 BODY_AGENT = {i: a for a, i in AGENT_BODY.items()}
 
@@ -143,16 +143,16 @@ _BALL_OBS = ("ball_visible", "ball_u", "ball_v", "ball_bearing", "ball_distance"
 _ODOMETRY = ("speed_forward", "speed_left", "turn_rate")
 # Names of the observation entries, index by index (the docstring above documents them), per team ...
 TEAM_OBS_NAMES = {
-    "offence": ("is_passer",) + _BALL_OBS + _pairs("receiver", 4) + _pairs("defender", 4)
+    "offense": ("is_passer",) + _BALL_OBS + _pairs("receiver", 4) + _pairs("defender", 4)
     + ("goal_bearing", "goal_distance", "goal_left_post_bearing", "goal_left_post_distance",
        "goal_right_post_bearing", "goal_right_post_distance", "own_goal_bearing", "own_goal_distance")
     + _ODOMETRY + ("has_ball", "kicker_ready", "time_left"),
-    "defence": ("is_interceptor",) + _BALL_OBS + ("passer_bearing", "passer_distance") + _pairs("attacker", 4)
+    "defense": ("is_interceptor",) + _BALL_OBS + ("passer_bearing", "passer_distance") + _pairs("attacker", 4)
     + _pairs("teammate", 3) + ("own_goal_bearing", "own_goal_distance", "other_goal_bearing", "other_goal_distance")
     + _ODOMETRY + ("penalty_ban", "time_left"),
 }
 # ... and per agent, as `SoccerParallelEnv.observation_names` reads them.
-OBS_NAMES = {a: TEAM_OBS_NAMES["offence" if a in OFFENCE_AGENTS else "defence"] for a in AGENT_BODY}
+OBS_NAMES = {a: TEAM_OBS_NAMES["offense" if a in OFFENCE_AGENTS else "defense"] for a in AGENT_BODY}
 
 
 @dataclass(frozen=True)
@@ -183,7 +183,7 @@ class Offense5on4Options:
     reward_interception: float = -1.0
     reward_pass: float = 0.1
     reward_dribble: float = 0.05
-    defence_reward: Literal["negative", "zero"] = "negative"
+    defense_reward: Literal["negative", "zero"] = "negative"
     render_mode: Literal["rgb_array", "human"] | None = None
 
     def validate(self) -> None:
@@ -245,14 +245,14 @@ class Offense5on4Env(SoccerParallelEnv):
 
     def _scene_from(self, scene: dict):
         try:
-            off = np.asarray(scene["offence"], dtype=float)
-            dfn = np.asarray(scene["defence"], dtype=float)
+            off = np.asarray(scene["offense"], dtype=float)
+            dfn = np.asarray(scene["defense"], dtype=float)
             ball = tuple(float(v) for v in scene["ball"])
             ball_vel = tuple(float(v) for v in scene.get("ball_vel", (0.0, 0.0)))
         except (KeyError, TypeError, ValueError) as e:
-            raise ValueError(f"reset option 'scene' needs 'offence', 'defence' and 'ball': {e}") from None
+            raise ValueError(f"reset option 'scene' needs 'offense', 'defense' and 'ball': {e}") from None
         if off.shape != (N_OFF, 3) or dfn.shape != (N_DEF, 3) or len(ball) != 2 or len(ball_vel) != 2:
-            raise ValueError("reset option 'scene': 'offence' is 5 × (x, y, heading), 'defence' 4 × (x, y, "
+            raise ValueError("reset option 'scene': 'offense' is 5 × (x, y, heading), 'defense' 4 × (x, y, "
                              "heading), 'ball' and 'ball_vel' (x, y)")
         return np.vstack((off, dfn)), ball, ball_vel
 
@@ -331,7 +331,7 @@ class Offense5on4Env(SoccerParallelEnv):
             r = opt.reward_dribble if a == DRIBBLE_SHOOT else 0.0
         if self.outcome is None:
             self._begin_decision()
-        rd = -r if opt.defence_reward == "negative" else 0.0
+        rd = -r if opt.defense_reward == "negative" else 0.0
         rewards = {ag: (r if ag in OFFENCE_AGENTS else rd) for ag in self.agents}
         truncated = event == "timeout"
         return rewards, self.outcome is not None and not truncated, truncated

@@ -97,3 +97,9 @@ def test_state_is_global_float32(name):
     s = env.state()
     assert s.dtype == np.float32 and s.ndim == 1
     assert s.shape[0] == 6 * env.world.n_robots + 4
+
+
+def test_agent_names_are_team_and_index():
+    assert envs.make("pass3on1").possible_agents == ["passer_0", "interceptor_0"]
+    assert envs.make("offense5on4").possible_agents == [f"offense_{i}" for i in range(5)] + [
+        f"defense_{j}" for j in range(4)]

@@ -19,19 +19,19 @@ MATES = [(-1.0, 3.0, math.pi), (-6.0, 4.0, 0.0), (-6.0, -4.0, 0.0), (-1.0, -3.0,
 
 
 def scene(passer=(-4.0, 0.0, 0.0), mates=MATES, defence=FAR_DEFENCE) -> dict:
-    """A `reset(options={"scene": ...})` scene with the ball held by offence_0 at `passer`."""
+    """A `reset(options={"scene": ...})` scene with the ball held by offense_0 at `passer`."""
     x, y, th = passer
-    return {"offence": [passer, *mates], "defence": list(defence),
+    return {"offense": [passer, *mates], "defense": list(defence),
             "ball": (x + REACH * math.cos(th), y + REACH * math.sin(th))}
 
 
 def act(env, passer_action: int, others: int = 0) -> dict:
     """Actions for all live agents: `passer_action` for the decider, `others` for the other attackers."""
-    return {a: passer_action if a == deciding(env) else others if a.startswith("offence") else 0 for a in env.agents}
+    return {a: passer_action if a == deciding(env) else others if a.startswith("offense") else 0 for a in env.agents}
 
 
 def deciding(env) -> str:
-    return f"offence_{env.passer}"
+    return f"offense_{env.passer}"
 
 
 def random_rollout(env, seed: int, steps: int):
@@ -57,13 +57,13 @@ def test_parallel_api():
 
 def test_agents_spaces_and_observation_names():
     env = offense5on4_v0.parallel_env()
-    assert env.possible_agents == [f"offence_{i}" for i in range(5)] + [f"defence_{j}" for j in range(4)]
+    assert env.possible_agents == [f"offense_{i}" for i in range(5)] + [f"defense_{j}" for j in range(4)]
     for a in env.possible_agents:
-        team = "offence" if a.startswith("offence") else "defence"
-        assert env.action_space(a).n == (5 if team == "offence" else 1)
+        team = "offense" if a.startswith("offense") else "defense"
+        assert env.action_space(a).n == (5 if team == "offense" else 1)
         assert env.observation_space(a).shape == (len(OBS_NAMES[a]),) and env.observation_names(a) == OBS_NAMES[a]
-        assert OBS_NAMES[a][0] == ("is_passer" if team == "offence" else "is_interceptor")
-    assert len(OBS_NAMES["offence_0"]) == 36 and len(OBS_NAMES["defence_3"]) == 31
+        assert OBS_NAMES[a][0] == ("is_passer" if team == "offense" else "is_interceptor")
+    assert len(OBS_NAMES["offense_0"]) == 36 and len(OBS_NAMES["defense_3"]) == 31
     obs, info = env.reset(seed=4)
     passers = [a for a in env.agents if info[a]["passer"]]
     assert passers == [deciding(env)]  # exactly one decider: the attacker nearest to the ball
@@ -74,22 +74,22 @@ def test_agents_spaces_and_observation_names():
     for a in env.agents:
         assert obs[a].dtype == np.float32 and env.observation_space(a).contains(obs[a])
         flag = obs[a][0]
-        if a.startswith("offence"):
+        if a.startswith("offense"):
             assert flag == (1.0 if info[a]["passer"] else 0.0)
         else:
             assert flag == (1.0 if info[a]["role"] == "intercept" else 0.0)
-    assert sum(info[a]["role"] == "intercept" for a in env.agents if a.startswith("defence")) == 1
-    assert obs["offence_0"][OBS_NAMES["offence_0"].index("time_left")] == pytest.approx(30.0)
+    assert sum(info[a]["role"] == "intercept" for a in env.agents if a.startswith("defense")) == 1
+    assert obs["offense_0"][OBS_NAMES["offense_0"].index("time_left")] == pytest.approx(30.0)
 
 
 def test_out_of_space_action_raises():
     env = offense5on4_v0.parallel_env()
     env.reset(seed=0)
-    for agent, bad in (("offence_3", 5), ("offence_0", -1), ("defence_1", 1), ("offence_2", 1.5)):
+    for agent, bad in (("offense_3", 5), ("offense_0", -1), ("defense_1", 1), ("offense_2", 1.5)):
         with pytest.raises(ValueError, match=agent):
             env.step({**{a: 0 for a in env.agents}, agent: bad})
-    with pytest.raises(ValueError, match="defence_2"):
-        env.step({a: 0 for a in env.agents if a != "defence_2"})
+    with pytest.raises(ValueError, match="defense_2"):
+        env.step({a: 0 for a in env.agents if a != "defense_2"})
 
 
 @pytest.mark.parametrize("options, name", [({"no_such_option": 1}, "no_such_option"),
@@ -144,7 +144,7 @@ def test_only_the_passers_action_matters():
             if not env.agents:
                 break
             obs, rew, *_ = env.step(act(env, k % 5, others))
-            trace.append((obs["offence_0"].copy(), rew["offence_0"]))
+            trace.append((obs["offense_0"].copy(), rew["offense_0"]))
         runs.append(trace)
     assert len(runs[0]) == len(runs[1])
     for (oa, ra), (ob, rb) in zip(*runs):
@@ -161,15 +161,15 @@ def test_every_outcome_is_reachable_with_random_actions_and_rewards_follow_it():
         env.reset(seed=seed)
         while env.agents:
             _, rew, term, trunc, info = env.step({a: int(rng.integers(env.action_space(a).n)) for a in env.agents})
-            r, i = rew["offence_0"], info["offence_0"]
-            assert all(rew[d] == -r for d in env.possible_agents if d.startswith("defence"))
+            r, i = rew["offense_0"], info["offense_0"]
+            assert all(rew[d] == -r for d in env.possible_agents if d.startswith("defense"))
             if "outcome" in i:
                 assert r == {"success": 10.0, "failure": -1.0, "draw": 0.0}[i["outcome"]]
-                assert term["offence_0"] != trunc["offence_0"]
-                assert trunc["offence_0"] == (i["event"] == "timeout")
+                assert term["offense_0"] != trunc["offense_0"]
+                assert trunc["offense_0"] == (i["event"] == "timeout")
             else:
                 assert r in (0.0, 0.05, 0.1) and i["frames"] >= 1
-        outcomes[info["offence_0"]["outcome"]] += 1
+        outcomes[info["offense_0"]["outcome"]] += 1
         if len(outcomes) == 3 and seed >= 50:
             break
     assert set(outcomes) == {"success", "failure", "draw"}, outcomes
@@ -183,22 +183,22 @@ def test_time_out_is_a_truncated_draw():
     while env.agents:
         _, rew, term, trunc, info = env.step(act(env, 4))
         steps += 1
-    assert info["offence_0"]["outcome"] == "draw" and info["offence_0"]["event"] == "timeout"
-    assert trunc["offence_0"] and not term["offence_0"] and rew["offence_0"] == 0.0
+    assert info["offense_0"]["outcome"] == "draw" and info["offense_0"]["event"] == "timeout"
+    assert trunc["offense_0"] and not term["offense_0"] and rew["offense_0"] == 0.0
     assert env.world.frame == 30
 
 
 # ----------------------------------------------------------------------- scripted scenes
-@pytest.mark.parametrize("receiver", ["offence_1", "offence_4"])
+@pytest.mark.parametrize("receiver", ["offense_1", "offense_4"])
 def test_open_pass_to_an_unmarked_receiver_is_received_and_makes_it_the_passer(receiver):
     env = offense5on4_v0.parallel_env()
     _, info = env.reset(seed=0, options={"scene": scene()})
-    order = info["offence_0"]["receivers"]
-    assert order == ["offence_3", "offence_4", "offence_1", "offence_2"]  # clockwise-most (rightmost) first
+    order = info["offense_0"]["receivers"]
+    assert order == ["offense_3", "offense_4", "offense_1", "offense_2"]  # clockwise-most (rightmost) first
     _, rew, term, trunc, info = env.step(act(env, order.index(receiver)))
-    assert info["offence_0"]["event"] == "received" and info["offence_0"]["passes"] == 1
-    assert "outcome" not in info["offence_0"] and not term["offence_0"] and not trunc["offence_0"]
-    assert rew["offence_0"] == pytest.approx(0.1)
+    assert info["offense_0"]["event"] == "received" and info["offense_0"]["passes"] == 1
+    assert "outcome" not in info["offense_0"] and not term["offense_0"] and not trunc["offense_0"]
+    assert rew["offense_0"] == pytest.approx(0.1)
     assert [a for a in env.agents if info[a]["passer"]] == [receiver]
     assert 5 < info[receiver]["frames"] < 90
     k = int(receiver[-1])
@@ -209,9 +209,9 @@ def test_pass_into_a_defender_is_an_interception():
     defence = [(-2.0, 0.0, math.pi)] + FAR_DEFENCE[1:]
     env = offense5on4_v0.parallel_env()
     _, info = env.reset(seed=0, options={"scene": scene(mates=[(1.0, 0.0, math.pi)] + MATES[1:], defence=defence)})
-    _, rew, term, _, info = env.step(act(env, info["offence_0"]["receivers"].index("offence_1")))
-    assert info["offence_0"]["outcome"] == "failure" and info["offence_0"]["event"] == "interception"
-    assert rew["offence_0"] == -1.0 and rew["defence_0"] == 1.0 and term["offence_0"]
+    _, rew, term, _, info = env.step(act(env, info["offense_0"]["receivers"].index("offense_1")))
+    assert info["offense_0"]["outcome"] == "failure" and info["offense_0"]["event"] == "interception"
+    assert rew["offense_0"] == -1.0 and rew["defense_0"] == 1.0 and term["offense_0"]
 
 
 def test_shot_at_an_open_goal_scores_ten():
@@ -219,13 +219,13 @@ def test_shot_at_an_open_goal_scores_ten():
         env = offense5on4_v0.parallel_env()
         env.reset(seed=seed, options={"scene": scene(passer=(6.3, 0.5, 0.0))})
         _, rew, term, _, info = env.step(act(env, 4))
-        assert info["offence_0"]["outcome"] == "success" and info["offence_0"]["event"] == "goal"
-        assert rew["offence_0"] == 10.0 and rew["defence_3"] == -10.0 and term["offence_0"]
+        assert info["offense_0"]["outcome"] == "success" and info["offense_0"]["event"] == "goal"
+        assert rew["offense_0"] == 10.0 and rew["defense_3"] == -10.0 and term["offense_0"]
         assert env.world.ball_goal() == 1
-    env = offense5on4_v0.parallel_env(reward_goal=3.0, defence_reward="zero")
+    env = offense5on4_v0.parallel_env(reward_goal=3.0, defense_reward="zero")
     env.reset(seed=0, options={"scene": scene(passer=(6.3, 0.5, 0.0))})
     _, rew, *_ = env.step(act(env, 4))
-    assert rew["offence_2"] == 3.0 and rew["defence_0"] == 0.0
+    assert rew["offense_2"] == 3.0 and rew["defense_0"] == 0.0
 
 
 def test_shot_at_a_blocked_goal_does_not_score():
@@ -234,19 +234,19 @@ def test_shot_at_a_blocked_goal_does_not_score():
         env = offense5on4_v0.parallel_env(penalty_ban_time=0.0)
         env.reset(seed=seed, options={"scene": scene(passer=(6.3, 0.0, 0.0), defence=wall)})
         _, rew, _, _, info = env.step(act(env, 4))
-        assert info["offence_0"]["outcome"] == "failure", info["offence_0"]
-        assert rew["offence_0"] == -1.0 and env.world.ball_goal() == 0
+        assert info["offense_0"]["outcome"] == "failure", info["offense_0"]
+        assert rew["offense_0"] == -1.0 and env.world.ball_goal() == 0
 
 
 def test_dribble_far_from_goal_ends_the_decision_at_the_time_cap():
     env = offense5on4_v0.parallel_env(decision_time=2.0)
     start = scene(passer=(-8.0, 0.0, 0.0))
-    start["defence"] = [(8.0, 5.0, 0.0), (8.0, -5.0, 0.0), (7.0, 5.5, 0.0), (6.0, -5.5, 0.0)]
+    start["defense"] = [(8.0, 5.0, 0.0), (8.0, -5.0, 0.0), (7.0, 5.5, 0.0), (6.0, -5.5, 0.0)]
     env.reset(seed=0, options={"scene": start})
     x0 = float(env.world.pos[0, 0])
     _, rew, _, _, info = env.step(act(env, 4))
-    assert info["offence_0"]["event"] == "time_cap" and info["offence_0"]["frames"] == 60
-    assert rew["offence_0"] == pytest.approx(0.05) and info["offence_0"]["passer"]
+    assert info["offense_0"]["event"] == "time_cap" and info["offense_0"]["frames"] == 60
+    assert rew["offense_0"] == pytest.approx(0.05) and info["offense_0"]["passer"]
     assert float(env.world.pos[0, 0]) > x0 + 1.0  # it carried the ball toward the goal
     assert math.hypot(*(env.world.ball_pos - env.world.pos[0])) < 0.45
 
@@ -262,7 +262,7 @@ def test_receivers_take_the_corners_of_a_rectangle_and_face_the_ball():
     assert (xs[0] + xs[1]) / 2 == pytest.approx(bx + 1.0) and (ys[0] + ys[1]) / 2 == pytest.approx(by)
     before = [math.hypot(*(env.world.pos[i] - env._slot[i])) for i in OFF if i != 0]
     _, _, _, _, info = env.step(act(env, 4))  # the passer dribbles; the decision ends at the cap
-    assert info["offence_0"]["event"] == "time_cap"
+    assert info["offense_0"]["event"] == "time_cap"
     w = env.world
     for k, i in enumerate(i for i in OFF if i != 0):
         to_ball = math.atan2(w.ball_pos[1] - w.pos[i, 1], w.ball_pos[0] - w.pos[i, 0])
@@ -274,9 +274,9 @@ def test_pass_and_go_runs_toward_the_goal():
     env = offense5on4_v0.parallel_env()
     env.reset(seed=0, options={"scene": scene()})
     x0 = float(env.world.pos[0, 0])
-    _, _, _, _, info = env.step(act(env, info_index(env, "offence_1")))
-    assert info["offence_0"]["event"] == "received"
-    kicked_at = env.world.frame - info["offence_0"]["frames"]
+    _, _, _, _, info = env.step(act(env, info_index(env, "offense_1")))
+    assert info["offense_0"]["event"] == "received"
+    kicked_at = env.world.frame - info["offense_0"]["frames"]
     assert env._go_until[0] > env.world.frame > kicked_at  # still running: 2 s after the kick
     assert float(env.world.pos[0, 0]) > x0 + 0.5 and env.world.vel[0, 0] > 1.0
 
@@ -290,7 +290,7 @@ def test_receiver_order_by_distance():
     env = offense5on4_v0.parallel_env(receiver_order="distance")
     mates = [(-1.0, 3.5, 0.0), (-6.0, 4.0, 0.0), (-7.0, -4.0, 0.0), (-1.5, -3.0, 0.0)]
     _, info = env.reset(seed=0, options={"scene": scene(mates=mates)})
-    assert info["offence_0"]["receivers"] == ["offence_4", "offence_2", "offence_1", "offence_3"]
+    assert info["offense_0"]["receivers"] == ["offense_4", "offense_2", "offense_1", "offense_3"]
 
 
 @pytest.mark.parametrize("ban, allowed", [(30.0, False), (0.0, True)])
@@ -321,11 +321,11 @@ def test_defenders_keep_out_of_the_penalty_area_during_the_ban(ban, allowed):
 def test_reset_scene_is_validated():
     env = offense5on4_v0.parallel_env()
     with pytest.raises(ValueError, match="scene"):
-        env.reset(seed=0, options={"scene": {"offence": [(0, 0, 0)] * 4, "defence": [(1, 1, 0)] * 4, "ball": (0, 0)}})
+        env.reset(seed=0, options={"scene": {"offense": [(0, 0, 0)] * 4, "defense": [(1, 1, 0)] * 4, "ball": (0, 0)}})
     _, info = env.reset(seed=0, options={"trial": 41, "whatever": 1})
-    assert info["offence_0"]["trial"] == 41
+    assert info["offense_0"]["trial"] == 41
     _, info = env.reset(seed=0)
-    assert info["offence_0"]["trial"] == 42
+    assert info["offense_0"]["trial"] == 42
 
 
 def test_random_start_positions_follow_the_rules():
