@@ -75,8 +75,7 @@ def test_console_exit_status_is_2(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.parametrize("argv", [["eval", "runs/x"], ["reproduce", "table1", "--out", "o"],
-                                  ["watch", "runs/x"]])
+@pytest.mark.parametrize("argv", [["watch", "runs/x"]])
 def test_unfilled_subcommands_exit_2(in_tmp, capsys, argv):
     code, err = run_main(argv, capsys)
     assert code == 2 and err.strip() == f"mas {argv[0]}: not implemented yet"

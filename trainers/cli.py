@@ -68,6 +68,25 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_eval(args: argparse.Namespace) -> int:
+    from trainers import evaluate
+
+    result = evaluate.evaluate_run(args.run_dir, trials=args.trials, epsilon=args.epsilon,
+                                   restrict=evaluate.parse_restrict(args.restrict), seed=args.seed)
+    for line in evaluate.report_lines(result):
+        print(line)
+    print(evaluate.rates_json(result), flush=True)
+    return 0
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from trainers.reproduce import reproduce
+
+    reproduce(args.name, args.out, seeds=args.seeds, workers=args.workers, overrides=args.set,
+              eval_trials=args.eval_trials)
+    return 0
+
+
 def _not_implemented(name: str) -> Handler:
     def handler(args: argparse.Namespace) -> int:
         print(f"mas {name}: not implemented yet", file=sys.stderr)
@@ -89,15 +108,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--address", metavar="ADDR", help="Ray cluster address to join (default: local ray.init())")
     p.set_defaults(handler=cmd_train)
 
-    p = sub.add_parser("eval", help="evaluate a finished run")
+    p = sub.add_parser("eval", help="evaluate a finished run (no learning); last stdout line: JSON rates")
     p.add_argument("run_dir", metavar="RUN_DIR")
-    p.set_defaults(handler=_not_implemented("eval"))
+    p.add_argument("--trials", type=_positive_int, default=500, metavar="N", help="evaluation trials (500)")
+    p.add_argument("--epsilon", type=float, default=0.0, metavar="E", help="random-action rate (0)")
+    p.add_argument("--restrict", action="append", default=[], metavar="AGENT=ID[,ID...]",
+                   help="let AGENT's gate choose only these modules, e.g. passer_0=0; repeatable")
+    p.add_argument("--seed", type=int, metavar="S", help="evaluation seed (default: the run's seed)")
+    p.set_defaults(handler=cmd_eval)
 
-    p = sub.add_parser("reproduce", help="reproduce one of the paper's figures or tables")
-    p.add_argument("name", metavar="NAME")
+    p = sub.add_parser("reproduce", help="reproduce one of the paper's figures or tables (fig7 | table1)")
+    p.add_argument("name", metavar="NAME", choices=["fig7", "table1"])
     p.add_argument("--out", required=True, metavar="DIR")
-    p.add_argument("--seeds", type=_positive_int, metavar="K")
-    p.set_defaults(handler=_not_implemented("reproduce"))
+    p.add_argument("--seeds", type=_positive_int, default=3, metavar="K", help="seeds per config (3)")
+    p.add_argument("--workers", type=_positive_int, metavar="N", help="processes (default: os.cpu_count())")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a key of every config run (e.g. trials=60 for a quick check)")
+    p.add_argument("--eval-trials", type=_positive_int, default=500, metavar="N",
+                   help="table1: evaluation trials per row and seed (500)")
+    p.set_defaults(handler=cmd_reproduce)
 
     p = sub.add_parser("watch", help="render episodes of a run or a config")
     p.add_argument("target", metavar="RUN_DIR|CONFIG")

@@ -41,6 +41,8 @@ class RunContext:
 
 RunFn = Callable[["ExperimentConfig", RunContext], None]
 CheckFn = Callable[["ExperimentConfig"], None]
+EvaluateFn = Callable[..., dict]
+"""``evaluate(config, run_dir, trials=, epsilon=, restrict=, seed=) -> dict`` (see trainers.evaluate)."""
 
 
 @dataclass(frozen=True)
@@ -48,13 +50,15 @@ class AlgoEntry:
     config: type[AlgoConfig]
     run: RunFn
     check: Optional[CheckFn] = None
+    evaluate: Optional[EvaluateFn] = None
 
 
 _ALGOS: dict[str, AlgoEntry] = {}
 _discovered = False
 
 
-def register_algo(name: str, config: type[AlgoConfig], run: RunFn, check: Optional[CheckFn] = None) -> None:
+def register_algo(name: str, config: type[AlgoConfig], run: RunFn, check: Optional[CheckFn] = None,
+                  evaluate: Optional[EvaluateFn] = None) -> None:
     """Register algorithm ``name``.
 
     ``config``: an ``AlgoConfig`` subclass whose ``name`` field is ``Literal[name]`` with default ``name``.
@@ -63,12 +67,15 @@ def register_algo(name: str, config: type[AlgoConfig], run: RunFn, check: Option
     ``outcome`` (success | failure | draw) and ``passes``; only deterministic fields, except ``wall_s``.
     ``check(config)``: optional; cross-section validation run before the run folder is made; raises
     ``ConfigError`` (or ``ValueError``) naming the key.
+    ``evaluate(config, run_dir, *, trials, epsilon, restrict, seed)``: optional; plays ``trials``
+    evaluation episodes of a finished run without learning (``mas eval``) and returns
+    ``{"trials": [per-trial dict with at least "outcome"], ...}`` (see :mod:`trainers.evaluate`).
     """
     if name in _ALGOS and _ALGOS[name].config is not config:
         raise ValueError(f"algorithm {name!r} is already registered by {_ALGOS[name].config.__module__}")
     if config.model_fields["name"].default != name:
         raise ValueError(f"{config.__name__}.name must default to {name!r}")
-    _ALGOS[name] = AlgoEntry(config, run, check)
+    _ALGOS[name] = AlgoEntry(config, run, check, evaluate)
 
 
 def _discover() -> None:

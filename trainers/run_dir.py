@@ -59,7 +59,7 @@ def make_run_dir(config: ExperimentConfig, run_dir: str | Path | None = None) ->
 class MetricsLogger:
     """Writes ``metrics.jsonl`` (every trial) and TensorBoard scalars (every ``log_every`` trials).
 
-    ``write(record)`` appends one trial's record: numeric fields (nested dicts flattened with ``/``)
+    ``write(record)`` appends one trial's record: numeric fields (nested dicts and lists flattened with ``/``)
     become ``train/<field>`` scalars at step ``record["trial"]``, ``wall_s`` becomes ``perf/wall_s``,
     plus ``train/{success,failure,draw}_rate_50`` (fraction over the last min(50, trials so far)
     trials) and ``perf/episodes_per_s``.
@@ -144,11 +144,14 @@ def _is_int(value: Any) -> bool:
 
 
 def _numeric_fields(record: dict[str, Any], prefix: str = ""):
-    for key, value in record.items():
-        if isinstance(value, dict):
+    """(tag, value) of every number in ``record``: nested dicts and lists flattened with ``/``
+    (``{"passer_0": {"reliability": [0.9, 0.1]}}`` -> ``passer_0/reliability/0``, ``.../1``)."""
+    items = record.items() if isinstance(record, dict) else enumerate(record)
+    for key, value in items:
+        if isinstance(value, (dict, list, tuple)):
             yield from _numeric_fields(value, f"{prefix}{key}/")
         elif isinstance(value, numbers.Real):
-            yield prefix + key, float(value)
+            yield f"{prefix}{key}", float(value)
 
 
 def _json_default(value: Any) -> Any:

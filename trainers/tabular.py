@@ -63,7 +63,14 @@ class LearnerConfig(StrictModel):
     n_backups: int = Field(30, ge=0, description="Prioritized-sweeping Q backups per observed transition.")
     episode_backups: int = Field(1000, ge=0, description="Extra prioritized-sweeping backups between "
                                  "episodes (finishes propagating the episode's outcome).")
-    epsilon: float = Field(0.1, ge=0, le=1, description="Random-action probability while training.")
+    epsilon: float = Field(0.1, ge=0, le=1, description="Random-action probability while training (of a "
+                           "module with no experience; see epsilon_min).")
+    epsilon_min: Optional[float] = Field(None, ge=0, le=1, description="If set, the exploration rate of "
+                                         "the acting module decays with its experience n (transitions it "
+                                         "learned): epsilon_min + (epsilon - epsilon_min) * h / (h + n), "
+                                         "h = epsilon_halflife; a newly assigned module explores afresh.")
+    epsilon_halflife: float = Field(2000.0, gt=0, description="Transitions of experience at which the "
+                                    "exploration rate is half-way down to epsilon_min.")
     hold: int = Field(1, ge=1, description="Keep an action for up to this many env steps while the "
                       "abstract state stays the same (Asada's remedy for the state-action deviation "
                       "problem); the transition is observed when the state changes or the hold ends.")
@@ -90,6 +97,7 @@ class EpisodeStats:
     steps: int
     info: dict[str, Any]
     agents: dict[str, dict[str, Any]] = field(default_factory=dict)
+    actions: dict[str, list[int]] = field(default_factory=dict)  # per learner: env steps per action
     learner_s: float = 0.0
     env_s: float = 0.0
 
@@ -133,12 +141,14 @@ class TabularTeam:
         t0 = time.perf_counter()
         learner_s = 0.0
         obs, info = env.reset(seed=seed, options=options)
-        eps = {n: (c.epsilon if epsilon is None else epsilon.get(n, c.epsilon)) for n, c in self.configs.items()}
+        fixed = {n: (None if epsilon is None else epsilon.get(n)) for n in self.configs}
+        eps = {n: (c.epsilon if fixed[n] is None else fixed[n]) for n, c in self.configs.items()}
         for name, agent in self.agents.items():
             agent.new_episode(clear_window=self.configs[name].clear_window_each_episode)
         states = {n: d(obs[n]) for n, d in self.discretizers.items()}
         held = {n: None for n in self.agents}  # per learner: [action, reward so far, tau so far, steps]
         used = {n: Counter() for n in self.agents}
+        acted = {n: [0] * agent.n_actions for n, agent in self.agents.items()}
         errors = {n: [] for n in self.agents}
         frames = steps = 0
         last: dict[str, Any] = {}
@@ -147,8 +157,15 @@ class TabularTeam:
             actions = {a: 0 for a in env.agents}
             for name, agent in self.agents.items():
                 if held[name] is None:
-                    held[name] = [agent.act(states[name], eps[name], self.rng), 0.0, 0.0, 0]
+                    e = eps[name]
+                    cfg = self.configs[name]
+                    if fixed[name] is None and cfg.epsilon_min is not None:
+                        n = agent.modules[agent.selected].experience
+                        e = cfg.epsilon_min + (cfg.epsilon - cfg.epsilon_min) * cfg.epsilon_halflife / (
+                            cfg.epsilon_halflife + n)
+                    held[name] = [agent.act(states[name], e, self.rng), 0.0, 0.0, 0]
                 actions[name] = held[name][0]
+                acted[name][held[name][0]] += 1
             learner_s += time.perf_counter() - t
             obs, rewards, terms, truncs, infos = env.step(actions)
             last = infos[env.possible_agents[0]]
@@ -186,5 +203,5 @@ class TabularTeam:
                 "prediction_error": round(float(np.mean(errors[name])), 6) if errors[name] else None,
             }
         return EpisodeStats(outcome=last["outcome"], passes=int(last.get("passes", 0)), frames=frames, steps=steps,
-                            info=last, agents=per_agent, learner_s=learner_s,
+                            info=last, agents=per_agent, actions=acted, learner_s=learner_s,
                             env_s=time.perf_counter() - t0 - learner_s)

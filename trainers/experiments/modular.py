@@ -7,21 +7,30 @@ seconds (semi-Markov discount). After the run the learned tables are saved to `t
 run folder (versioned, atomic; `mas eval RUN_DIR` reads them).
 
 Logged per trial (metrics.jsonl and TensorBoard `train/...`): outcome, passes, frames, the scripted
-interceptor's side, and per learner the module used most in the trial, the steps per module, the
-number of modules, each module's reliability and the mean model prediction error.
+interceptor's side, and per learner (a key named after the agent, e.g. ``"passer_0"``; TensorBoard
+``train/passer_0/module``, ``train/passer_0/n_modules``, ``train/passer_0/reliability/0``, ...,
+``train/passer_0/prediction_error``) the module used most in the trial, the steps per module, the
+number of modules, each module's reliability at the end of the trial and the mean model
+prediction error (1 - P(s'|s,a) under the module that acted).
+
+``evaluate`` (``mas eval``) loads ``tables.mas``, turns learning off, applies the per-agent module
+restriction and plays evaluation trials (see ``trainers.evaluate``).
 """
 
 from __future__ import annotations
 
 import time
 from pathlib import Path
+
+import numpy as np
 from typing import Literal
 
 from pydantic import Field
 from tqdm import tqdm
 
 import mas
-from trainers.config import AlgoConfig, ExperimentConfig
+from trainers.config import AlgoConfig, ConfigError, ExperimentConfig
+from trainers.evaluate import EVAL_STREAM, check_restrict, eval_episode_seed, opponent_labels
 from trainers.games import make_env
 from trainers.registry import RunContext, register_algo
 from trainers.tabular import LearnerConfig, TabularTeam, episode_seed
@@ -50,7 +59,8 @@ def record(trial: int, stats, side_key: str = "side") -> dict:
            "steps": stats.steps}
     if side_key in stats.info:
         rec["side"] = stats.info[side_key]
-    rec["learners"] = stats.agents
+    for name, fields in stats.agents.items():
+        rec[name] = fields
     return rec
 
 
@@ -73,4 +83,40 @@ def run(config: ExperimentConfig, ctx: RunContext) -> None:
         env.close()
 
 
-register_algo("modular", ModularAlgoConfig, run, check)
+def evaluate(config: ExperimentConfig, run_dir, *, trials: int, epsilon: float, restrict: dict[str, list[int]],
+             seed: int) -> dict:
+    """Evaluation trials of a finished run: tables frozen, gate running, modules restricted."""
+    path = Path(run_dir) / TABLES
+    if not path.is_file():
+        raise ConfigError(f"{run_dir}: no {TABLES} (did the training run finish?)")
+    snapshot = mas.load(path)
+    env = make_env(config.game)
+    try:
+        team = TabularTeam(env, config.algo.learners, seed)
+        team.load(snapshot["learners"])
+        check_restrict(restrict, {name: agent.n_modules for name, agent in team.agents.items()})
+        for name, ids in restrict.items():
+            team.agents[name].restrict(ids)
+        team.set_learning(False)
+        team.rng = np.random.default_rng(np.random.SeedSequence((seed, EVAL_STREAM)))
+        eps = {name: epsilon for name in team.agents}
+        out = []
+        for k in tqdm(range(trials), desc="mas eval", unit="trial", disable=None, leave=False):
+            stats = team.play_episode(env, eval_episode_seed(seed, k), options={"trial": config.trials + k},
+                                      epsilon=eps)
+            labels = opponent_labels(config.game.name, env, stats, team.agents)
+            rec = record(k, stats)
+            rec["learners"] = {name: {"module": stats.agents[name]["module"],
+                                      "module_steps": stats.agents[name]["module_steps"],
+                                      **({"opponent": labels[name]} if name in labels else {})}
+                               for name in team.agents}
+            for name in team.agents:
+                rec.pop(name, None)
+            out.append(rec)
+        n_modules = {name: agent.n_modules for name, agent in team.agents.items()}
+    finally:
+        env.close()
+    return {"trials": out, "n_modules": n_modules}
+
+
+register_algo("modular", ModularAlgoConfig, run, check, evaluate)

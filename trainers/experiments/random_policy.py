@@ -38,4 +38,20 @@ def run(config: ExperimentConfig, ctx: RunContext) -> None:
         env.close()
 
 
-register_algo("random", RandomAlgoConfig, run)
+def evaluate(config: ExperimentConfig, run_dir, *, trials: int, epsilon: float, restrict: dict, seed: int) -> dict:
+    """``mas eval`` of a random run: more random episodes (from the evaluation seed stream)."""
+    from trainers.evaluate import check_restrict, eval_episode_seed
+
+    check_restrict(restrict, {})
+    env = make_env(config.game)
+    try:
+        out = []
+        for k in range(trials):
+            result = run_episode(env, RandomPolicy(env, seed, config.trials + k), seed=eval_episode_seed(seed, k))
+            out.append({"trial": k, **result.record()})
+    finally:
+        env.close()
+    return {"trials": out}
+
+
+register_algo("random", RandomAlgoConfig, run, evaluate=evaluate)

@@ -1,0 +1,53 @@
+# Fig. 7, "multi-module, without schedule" (paper §2.5): the passer learns with primitive
+# (xd, yd, wd) actions against the scripted interceptor, which blocks a random side every trial
+# from the first trial on (750 trials; Fig. 7 "without scheduling").
+# Run: mas train configs/pass3on1_multi_noschedule.yaml   (all four curves: mas reproduce fig7)
+#
+# Learner choices (the same in all four Fig. 7 configs but max_modules and the schedule):
+# - reward: +1 for a successful pass, 0 otherwise (the paper gives the passer only a positive
+#   reward, §2.3; with -1 for an interception the passer learns to avoid the ball: draws are 0).
+# - hold 30: an action is kept while the abstract state does not change (up to 30 decisions of
+#   100 ms): transitions are state changes, the remedy of Asada et al. for the state-action
+#   deviation of coarse states; it also makes the window of the gate informative.
+# - exploration: epsilon 0.3 decaying with the acting module's experience n to 0.02
+#   (0.02 + 0.28 * 3000 / (3000 + n)); a newly assigned module explores afresh.
+# - gamma 0.7 per simulated second (semi-Markov discount), q_init 0 (optimism explored too
+#   slowly with 27 actions).
+# - module assignment: a new module once the best one explains the window poorly
+#   (geometric-mean likelihood < 0.1) for 5 transitions in a row, and only after every module
+#   has learned 1500 transitions (about 60 trials): early models predict badly anyway.
+experiment: multi_noschedule
+seed: 0
+trials: 750
+game:
+  name: pass3on1
+  options:
+    passer_actions: primitive   # 27 actions: (xd, yd, wd) in {-v, 0, v} x {-v, 0, v} x {-w, 0, w}
+    interceptor: random         # a random side from the first trial (no schedule)
+    reward_failure: 0.0         # the passer is rewarded for successes only (paper §2.3)
+algo:
+  name: modular
+  learners:
+    passer_0:
+      max_modules: 4            # modules are assigned automatically, up to this many
+      window: 10
+      spawn_threshold: 0.1
+      patience: 5
+      min_experience: 1500
+      gamma: 0.7                # per simulated second
+      q_init: 0.0
+      epsilon: 0.3
+      epsilon_min: 0.02
+      epsilon_halflife: 3000
+      hold: 30
+      # §2.4: the ball's centroid on the normal image (u: 4 bins + not seen; v: 3 bins), the angle
+      # between the ball and the interceptor (5), the angles between the ball and the receivers
+      # (4 each), all from the omni camera: 6*3*5*4*4 = 1440 states.
+      state:
+        - {obs: ball_u, edges: [-0.5, -0.15, 0.15, 0.5], hidden_when: ball_visible}
+        - {obs: ball_v, edges: [-0.4, 0.2]}
+        - {angle: [ball_bearing, interceptor_bearing], edges: [-0.6, -0.2, 0.2, 0.6]}
+        - {angle: [ball_bearing, left_bearing], edges: [-0.15, 0.15, 0.5]}
+        - {angle: [ball_bearing, right_bearing], edges: [-0.5, -0.15, 0.15]}
+logging:
+  tensorboard: true

@@ -1,0 +1,72 @@
+"""``mas train`` with the modular algorithm end to end: per-learner metrics, TensorBoard tags, tables.mas."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+import mas
+from trainers.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+FIG7 = str(ROOT / "configs" / "pass3on1_multi_schedule.yaml")
+TRIALS = 60
+
+
+@pytest.fixture(scope="module")
+def fig7_run(tmp_path_factory):
+    run = tmp_path_factory.mktemp("modular") / "run"
+    main(["train", FIG7, "--run-dir", str(run), "--set", f"trials={TRIALS}", "--set", "game.options.schedule_stage=20",
+          "--set", "algo.learners.passer_0.min_experience=100"])
+    return run
+
+
+def test_metrics_have_per_learner_fields(fig7_run):
+    records = [json.loads(line) for line in (fig7_run / "metrics.jsonl").read_text().splitlines()]
+    assert [r["trial"] for r in records] == list(range(TRIALS))
+    sides = [r["side"] for r in records]
+    assert set(sides[:20]) == {"right"} and set(sides[20:40]) == {"left"}  # the schedule, shortened
+    for r in records:
+        p = r["passer_0"]
+        assert 1 <= p["n_modules"] <= 4 and 0 <= p["module"] < p["n_modules"]
+        assert len(p["reliability"]) == len(p["module_steps"]) == p["n_modules"]
+        assert all(0.0 <= x <= 1.0 for x in p["reliability"])
+        assert sum(p["module_steps"]) >= 1
+        assert p["prediction_error"] is None or 0.0 <= p["prediction_error"] <= 1.0
+
+
+def test_tensorboard_tags_flatten_learner_fields(fig7_run):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    acc = EventAccumulator(str(fig7_run))
+    acc.Reload()
+    tags = set(acc.Tags()["scalars"])
+    assert {"train/success_rate_50", "train/passer_0/module", "train/passer_0/n_modules",
+            "train/passer_0/reliability/0", "train/passer_0/module_steps/0", "train/passer_0/prediction_error",
+            "perf/learner_fraction"} <= tags
+
+
+def test_tables_saved_and_loadable(fig7_run):
+    snap = mas.load(fig7_run / "tables.mas")
+    assert snap["trials"] == TRIALS
+    agent = mas.ModularAgent.from_snapshot(snap["learners"]["passer_0"])
+    assert agent.n_actions == 27 and agent.n_modules >= 1
+
+
+@pytest.mark.parametrize("name", ["pass3on1_multi_schedule", "pass3on1_mono_schedule", "pass3on1_multi_noschedule",
+                                  "pass3on1_mono_noschedule", "duel1v1"])
+def test_shipped_configs_validate(name):
+    from trainers.config import load_config
+    from trainers.experiments.modular import check
+
+    config = load_config(ROOT / "configs" / f"{name}.yaml")
+    check(config)
+    if name.startswith("pass3on1"):
+        assert config.trials >= 750 and config.game.options["passer_actions"] == "primitive"
+        assert config.algo.learners["passer_0"].max_modules == (1 if "mono" in name else 4)
+        assert config.game.options["interceptor"] == ("schedule" if "_schedule" in name else "random")
+    else:
+        assert config.trials == 1500 and config.game.options["interceptor"] == "learning"
+        assert {n: c.max_modules for n, c in config.algo.learners.items()} == {"passer_0": 2, "interceptor_0": 2}

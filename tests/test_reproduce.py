@@ -1,0 +1,74 @@
+"""``mas reproduce fig7|table1`` on a tiny budget: results.json schema, PNG, markdown, run folders."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from trainers.cli import main
+from trainers.reproduce.common import rate_curve
+
+QUICK = ["--set", "logging.tensorboard=false", "--workers", "2"]
+
+
+def test_fig7_tiny(tmp_path):
+    out = tmp_path / "fig7"
+    main(["reproduce", "fig7", "--out", str(out), "--seeds", "2", "--set", "trials=9",
+          "--set", "game.options.schedule_stage=3", *QUICK])
+    res = json.loads((out / "results.json").read_text())
+    assert res["stage_boundaries"] == [3, 6] and res["trials"] == 9 and res["window"] == 50
+    assert set(res["configs"]) == {"multi_schedule", "mono_schedule", "multi_noschedule", "mono_noschedule"}
+    for name, data in res["configs"].items():
+        assert data["config"] == f"configs/pass3on1_{name}.yaml" and data["seeds"] == [0, 1]
+        assert len(data["success_rate"]) == 2 and all(len(c) == 9 for c in data["success_rate"])
+        assert all(0.0 <= v <= 1.0 for c in data["success_rate"] for v in c)
+        assert set(data["stages"]) == {"stage1_end", "stage2_mean", "stage2_end", "stage3_mean"}
+        for seed in (0, 1):
+            run = out / "runs" / f"{name}__seed{seed}"
+            assert (run / "tables.mas").is_file() and len((run / "metrics.jsonl").read_text().splitlines()) == 9
+    assert isinstance(res["checks"], dict) and all(isinstance(v, bool) for v in res["checks"].values())
+    assert (out / "fig7.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    md = (out / "fig7.md").read_text()
+    assert "multi-module, with schedule" in md and "paper" in md
+    # A second call reuses the finished runs (same resolved configs) and gives the same results.
+    stamp = (out / "runs" / "multi_schedule__seed0" / "metrics.jsonl").stat().st_mtime_ns
+    main(["reproduce", "fig7", "--out", str(out), "--seeds", "2", "--set", "trials=9",
+          "--set", "game.options.schedule_stage=3", *QUICK])
+    assert (out / "runs" / "multi_schedule__seed0" / "metrics.jsonl").stat().st_mtime_ns == stamp
+    assert json.loads((out / "results.json").read_text())["configs"] == res["configs"]
+
+
+def test_table1_tiny(tmp_path):
+    out = tmp_path / "table1"
+    main(["reproduce", "table1", "--out", str(out), "--seeds", "1", "--set", "trials=40", "--eval-trials", "6",
+          "--set", "algo.learners.passer_0.min_experience=30", "--set", "algo.learners.interceptor_0.min_experience=30",
+          *QUICK])
+    res = json.loads((out / "results.json").read_text())
+    assert list(res) == ["rows"] and len(res["rows"]) == 5
+    expect = [([0, 1], [0]), ([0, 1], [1]), ([0], [0, 1]), ([1], [0, 1]), ([0, 1], [0, 1])]
+    for row, (p, i) in zip(res["rows"], expect):
+        assert list(row) == ["passer_modules", "interceptor_modules", "passer_success", "interceptor_success",
+                             "draw", "trials", "seeds"]
+        assert row["passer_modules"] == p and row["interceptor_modules"] == i and row["trials"] == 6
+        assert row["seeds"] in (0, 1)
+        if row["seeds"]:
+            assert row["passer_success"] + row["interceptor_success"] + row["draw"] == pytest.approx(1.0)
+    details = json.loads((out / "details.json").read_text())
+    assert len(details["rows"]) == 5
+    assert (out / "table1.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    md = (out / "table1.md").read_text()
+    assert "59.0" in md and "LM0, LM1" in md
+
+
+def test_rate_curve_matches_the_logger_definition():
+    outs = ["success"] * 3 + ["failure"] * 60
+    curve = rate_curve(outs, 50)
+    assert curve[:3] == [1.0, 1.0, 1.0] and curve[3] == pytest.approx(0.75)
+    assert curve[52] == pytest.approx(0.0) and curve[51] == pytest.approx(1 / 50)
+
+
+def test_unknown_reproduce_name_exits_2(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["reproduce", "fig8", "--out", str(tmp_path / "x")])
+    assert exc.value.code == 2

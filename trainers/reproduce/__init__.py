@@ -1,0 +1,35 @@
+"""``mas reproduce NAME --out DIR [--seeds K]``: re-run one of the paper's experiments and report it.
+
+* ``fig7`` (:mod:`trainers.reproduce.fig7`): the four 3-on-1 learning curves of Fig. 7;
+* ``table1`` (:mod:`trainers.reproduce.table1`): the 1-vs-1 simultaneous learning and Table 1's rows.
+
+Each writes into ``DIR``: ``results.json``, a PNG plot, a markdown table with the paper's numbers
+beside ours, and ``runs/<config>__seed<k>/`` (ordinary run folders: ``mas eval`` works on them).
+Training runs (and table1's evaluations) go to ``--workers`` processes (default ``os.cpu_count()``).
+A run folder that already holds a finished run of the same resolved config is reused, so an
+interrupted ``reproduce`` picks up where it stopped. ``--set KEY=VALUE`` overrides a key of every
+config (e.g. ``--set trials=60 --set game.options.schedule_stage=20`` for a quick look).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+def reproduce(name: str, out: str | Path, *, seeds: int = 3, workers: int | None = None,
+              overrides: list[str] | None = None, eval_trials: int = 500) -> dict:
+    from trainers.config import ConfigError
+
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out {out}: exists and is not a folder")
+    if name == "fig7":
+        from trainers.reproduce import fig7
+
+        return fig7.run(out, seeds=seeds, workers=workers, overrides=list(overrides or []))
+    if name == "table1":
+        from trainers.reproduce import table1
+
+        return table1.run(out, seeds=seeds, workers=workers, overrides=list(overrides or []),
+                          eval_trials=eval_trials)
+    raise ConfigError(f"reproduce: unknown experiment {name!r} (fig7 | table1)")

@@ -1,0 +1,95 @@
+"""Shared pieces of ``mas reproduce``: training runs in worker processes, reading metrics back."""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any, Callable, Iterable
+
+ROOT = Path(__file__).resolve().parents[2]
+CONFIGS = ROOT / "configs"
+
+
+def resolve(config_path: str | Path, overrides: list[str], seed: int):
+    """The config as ``mas train CONFIG --set ... --set seed=SEED`` would run it."""
+    from trainers.config import load_config
+
+    return load_config(config_path, [*overrides, f"seed={seed}"])
+
+
+def finished(run_dir: Path, config) -> bool:
+    """Whether ``run_dir`` holds a complete run of exactly ``config``."""
+    from trainers.config import load_config
+
+    try:
+        if load_config(run_dir / "config.yaml") != config:
+            return False
+        lines = (run_dir / "metrics.jsonl").read_text(encoding="utf-8").splitlines()
+    except Exception:  # noqa: BLE001 - anything unreadable is "not finished"
+        return False
+    return len(lines) == config.trials and (run_dir / "tables.mas").is_file()
+
+
+def train_one(config_path: str, overrides: list[str], seed: int, run_dir: str) -> str:
+    """One training run into ``run_dir`` (a worker-process entry point); returns the folder."""
+    import shutil
+
+    from trainers import registry, run_dir as rd
+
+    config = resolve(config_path, overrides, seed)
+    path = Path(run_dir)
+    if finished(path, config):
+        return str(path)
+    if path.exists():
+        shutil.rmtree(path)
+    entry = registry.get_algo(config.algo.name)
+    path = rd.make_run_dir(config, path)
+    with rd.MetricsLogger(path, tensorboard=config.logging.tensorboard,
+                          log_every=config.logging.log_every) as logger:
+        entry.run(config, registry.RunContext(path, logger))
+    return str(path)
+
+
+def run_parallel(fn: Callable, jobs: Iterable[tuple], workers: int | None) -> list[Any]:
+    """``[fn(*job) for job in jobs]`` on ``workers`` processes (spawned: no inherited torch state)."""
+    jobs = list(jobs)
+    workers = max(1, min(workers or os.cpu_count() or 1, len(jobs)))
+    if workers == 1:
+        return [fn(*job) for job in jobs]
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        futures = [pool.submit(fn, *job) for job in jobs]
+        out = []
+        for i, fut in enumerate(futures):
+            out.append(fut.result())
+            print(f"mas reproduce: {i + 1}/{len(jobs)} done", file=sys.stderr, flush=True)
+        return out
+
+
+def outcomes(run_dir: str | Path) -> list[str]:
+    lines = Path(run_dir, "metrics.jsonl").read_text(encoding="utf-8").splitlines()
+    return [json.loads(line)["outcome"] for line in lines]
+
+
+def records(run_dir: str | Path) -> list[dict]:
+    return [json.loads(line) for line in Path(run_dir, "metrics.jsonl").read_text(encoding="utf-8").splitlines()]
+
+
+def rate_curve(outs: list[str], window: int = 50, outcome: str = "success") -> list[float]:
+    """The logger's ``train/success_rate_50``: fraction over the last min(window, k + 1) trials."""
+    curve, hits = [], []
+    for k, o in enumerate(outs):
+        hits.append(o == outcome)
+        lo = max(0, k + 1 - window)
+        curve.append(sum(hits[lo:k + 1]) / (k + 1 - lo))
+    return curve
+
+
+def write_json(path: Path, data: Any) -> None:
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
+    os.replace(tmp, path)

@@ -1,0 +1,144 @@
+"""Fig. 7 of the paper: success rate (last 50 trials) during learning, four configurations.
+
+Runs ``configs/pass3on1_{multi,mono}_{schedule,noschedule}.yaml`` for seeds 0..K-1 and writes
+``results.json``::
+
+    {"figure": "fig7", "window": 50, "stage_boundaries": [250, 500], "trials": 750,
+     "configs": {"multi_schedule": {"config": "configs/pass3on1_multi_schedule.yaml", "seeds": [0, 1, 2],
+                                    "success_rate": [[...one value per trial...], ...one list per seed],
+                                    "stages": {"stage1_end": .., "stage2_mean": .., "stage2_end": ..,
+                                               "stage3_mean": ..}, "n_modules": [...per seed]},
+                 ...},
+     "checks": {...the shape the issue asks for, each true/false...}}
+
+``fig7.png`` (mean over seeds, min-max band, stage boundaries) and ``fig7.md`` (stage means beside
+the paper's qualitative result). Stage means: ``stage1_end`` = success rate of the last 50 trials
+of stage 1; ``stage2_mean`` / ``stage3_mean`` = fraction of successes over the stage's trials;
+``stage2_end`` = rate of the last 50 trials of stage 2.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from trainers.reproduce.common import CONFIGS, ROOT, rate_curve, records, resolve, run_parallel, train_one, write_json
+
+NAMES = ("multi_schedule", "mono_schedule", "multi_noschedule", "mono_noschedule")
+LABELS = {"multi_schedule": "multi-module, with schedule", "mono_schedule": "mono-module, with schedule",
+          "multi_noschedule": "multi-module, without schedule", "mono_noschedule": "mono-module, without schedule"}
+PAPER = {
+    "multi_schedule": "high through all three stages",
+    "mono_schedule": "like multi in stage 1, drops in stage 2, ~50 % in stage 3",
+    "multi_noschedule": "worst curve (inconsistent module selection)",
+    "mono_noschedule": "below the scheduled ones, worse after ~200 trials",
+}
+WINDOW = 50
+
+
+def config_path(name: str) -> Path:
+    return CONFIGS / f"pass3on1_{name}.yaml"
+
+
+def stage_stats(outs: list[str], stage: int) -> dict[str, float]:
+    s = np.asarray([o == "success" for o in outs], dtype=float)
+    b1, b2 = stage, 2 * stage
+    return {"stage1_end": float(s[max(0, b1 - WINDOW):b1].mean()),
+            "stage2_mean": float(s[b1:b2].mean()) if len(s) > b1 else float("nan"),
+            "stage2_end": float(s[max(b1, b2 - WINDOW):b2].mean()) if len(s) > b1 else float("nan"),
+            "stage3_mean": float(s[b2:].mean()) if len(s) > b2 else float("nan")}
+
+
+def run(out: Path, *, seeds: int, workers: int | None, overrides: list[str]) -> dict:
+    out.mkdir(parents=True, exist_ok=True)
+    jobs = [(str(config_path(n)), overrides, seed, str(out / "runs" / f"{n}__seed{seed}"))
+            for n in NAMES for seed in range(seeds)]
+    run_parallel(train_one, jobs, workers)
+    first = resolve(config_path(NAMES[0]), overrides, 0)
+    stage = int(first.game.options.get("schedule_stage", 250))
+    results = {"figure": "fig7", "window": WINDOW, "stage_boundaries": [stage, 2 * stage],
+               "trials": first.trials, "configs": {}}
+    for n in NAMES:
+        curves, stats, modules = [], [], []
+        for seed in range(seeds):
+            recs = records(out / "runs" / f"{n}__seed{seed}")
+            outs = [r["outcome"] for r in recs]
+            curves.append([round(v, 4) for v in rate_curve(outs, WINDOW)])
+            stats.append(stage_stats(outs, stage))
+            modules.append(recs[-1].get("passer_0", {}).get("n_modules"))
+        mean = {k: float(np.mean([s[k] for s in stats])) for k in stats[0]}
+        sd = {k: float(np.std([s[k] for s in stats])) for k in stats[0]}
+        results["configs"][n] = {"config": str(config_path(n).relative_to(ROOT)), "seeds": list(range(seeds)),
+                                 "success_rate": curves, "stages": mean, "stages_sd": sd,
+                                 "stages_per_seed": stats, "n_modules": modules}
+    results["checks"] = checks({n: results["configs"][n]["stages"] for n in NAMES})
+    write_json(out / "results.json", results)
+    plot(results, out / "fig7.png")
+    (out / "fig7.md").write_text(markdown(results), encoding="utf-8")
+    print(f"mas reproduce fig7: {out / 'results.json'}, {out / 'fig7.png'}, {out / 'fig7.md'}")
+    return results
+
+
+def checks(st: dict[str, dict[str, float]]) -> dict[str, bool]:
+    """The Fig. 7 shape the issue asks for, on the means over seeds."""
+    ms, os_, mn, on = (st[n] for n in NAMES)
+    return {
+        "stage1_both_scheduled_ge_60": ms["stage1_end"] >= 0.6 and os_["stage1_end"] >= 0.6,
+        "stage2_multi_recovers_above_mono": ms["stage2_mean"] > os_["stage2_mean"],
+        "stage3_multi_ge_mono_plus_15": ms["stage3_mean"] >= os_["stage3_mean"] + 0.15,
+        "stage3_mono_schedule_near_50": abs(os_["stage3_mean"] - 0.5) <= 0.15,
+        "stage3_multi_noschedule_lowest": mn["stage3_mean"] < min(ms["stage3_mean"], os_["stage3_mean"],
+                                                                  on["stage3_mean"]),
+    }
+
+
+def plot(results: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 4.5), dpi=120)
+    styles = {"multi_schedule": ("tab:red", "-"), "mono_schedule": ("tab:blue", "-"),
+              "multi_noschedule": ("tab:red", "--"), "mono_noschedule": ("tab:blue", "--")}
+    for n, data in results["configs"].items():
+        curves = np.asarray(data["success_rate"]) * 100
+        x = np.arange(1, curves.shape[1] + 1)
+        colour, ls = styles[n]
+        ax.plot(x, curves.mean(axis=0), color=colour, ls=ls, lw=1.5,
+                label=f"{LABELS[n]} (n={len(curves)})")
+        if len(curves) > 1:
+            ax.fill_between(x, curves.min(axis=0), curves.max(axis=0), color=colour, alpha=0.12, lw=0)
+    for b in results["stage_boundaries"]:
+        ax.axvline(b, color="grey", lw=0.8, ls=":")
+    ymax = 100
+    b1, b2 = results["stage_boundaries"]
+    for x, text in ((b1 / 2, "stage 1: right"), ((b1 + b2) / 2, "stage 2: left"),
+                    ((b2 + results["trials"]) / 2, "stage 3: random")):
+        ax.text(x, ymax * 0.97, text, ha="center", va="top", fontsize=8, color="grey")
+    ax.set(xlabel="trial", ylabel="success rate of the last 50 trials [%]", ylim=(0, ymax),
+           xlim=(0, results["trials"]), title="Fig. 7: success rates during learning (mean, min-max over seeds)")
+    ax.legend(loc="lower right", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def markdown(results: dict) -> str:
+    b1, b2 = results["stage_boundaries"]
+    lines = ["# Fig. 7 reproduction: success rate (last 50 trials) during learning", "",
+             f"Stages: 1 = trials 1-{b1} (interceptor blocks right; 'without schedule': random side from the "
+             f"start), 2 = {b1 + 1}-{b2} (blocks left), 3 = {b2 + 1}-{results['trials']} (random side). "
+             "Values: mean ± sd over seeds, in %.", "",
+             "| configuration | paper (qualitative) | end of stage 1 | stage 2 mean | end of stage 2 | "
+             "stage 3 mean | modules at end |",
+             "|---|---|---|---|---|---|---|"]
+    for n, data in results["configs"].items():
+        m, s = data["stages"], data["stages_sd"]
+        cell = lambda k: f"{100 * m[k]:.1f} ± {100 * s[k]:.1f}"  # noqa: E731
+        lines.append(f"| {LABELS[n]} | {PAPER[n]} | {cell('stage1_end')} | {cell('stage2_mean')} | "
+                     f"{cell('stage2_end')} | {cell('stage3_mean')} | {data['n_modules']} |")
+    lines += ["", "Shape checks (means over seeds):", ""]
+    lines += [f"- {k}: {'yes' if v else 'NO'}" for k, v in results["checks"].items()]
+    return "\n".join(lines) + "\n"
