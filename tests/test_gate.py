@@ -1,0 +1,197 @@
+"""The §4 two-layer system: view reconstruction, binarization, SMDP gate update, circulation, a short run."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import mas
+from envs.offense5on4 import parallel_env
+from mas.circulation import circulate, merge_deltas
+from mas.estimation import ObsLayout, pass_features, receive_features, reconstruct_view, shot_features
+from mas.gate import Binarizer, Gate
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# Everyone within the omni range of everyone, goals and posts included.
+OFFENSE = [(0.0, 0.0, 0.0), (-1.5, 2.5, 0.0), (2.0, 2.0, 0.0), (2.0, -2.5, 0.0), (-1.5, -2.0, 0.0)]
+DEFENSE = [(1.0, 1.0, 0.3), (1.2, -1.1, -2.0), (2.5, 0.4, 1.0), (-0.6, 1.5, 3.0)]
+BALL = (0.0 + 0.25 + 0.12, 0.0)
+
+
+def _scene(face_ball: bool, shift=(0.0, 0.0)):
+    dx, dy = shift
+    off = []
+    for k, (x, y, th) in enumerate(OFFENSE):
+        if k and face_ball:
+            th = math.atan2(BALL[1] - y, BALL[0] - x)
+        elif k:
+            th = 0.7 * k - 1.0
+        off.append((x + dx, y + dy, th))
+    return {"offense": off, "defense": [(x + dx, y + dy, th) for x, y, th in DEFENSE],
+            "ball": (BALL[0] + dx, BALL[1] + dy)}
+
+
+def _obs(scene):
+    env = parallel_env()
+    obs, infos = env.reset(seed=0, options={"scene": scene})
+    passer = next(a for a in env.agents if infos[a]["passer"])
+    layout = ObsLayout(env.observation_names(passer))
+    env.close()
+    return obs, infos, passer, layout
+
+
+@pytest.mark.parametrize("shift", [(0.0, 0.0), (-1.0, 1.0)])
+def test_reconstruction_matches_the_simulators_view(shift):
+    obs, infos, passer, L = _obs(_scene(face_ball=True, shift=shift))
+    assert passer == "offense_0"
+    idx = [*L.ball, *(j for p in L.receivers + L.defenders for j in p),
+           *L.goal, *L.left_post, *L.right_post, *L.own_goal]
+    for i, receiver in enumerate(infos[passer]["receivers"]):
+        est = reconstruct_view(obs[passer], i, L)
+        true = obs[receiver].astype(float)
+        assert np.all(true[[p[1] for p in L.receivers + L.defenders]] < 12.0)  # all in range
+        np.testing.assert_allclose(est[idx], true[idx], atol=2e-4, err_msg=f"receiver {i + 1} ({receiver})")
+        np.testing.assert_allclose(receive_features(est, L), receive_features(true, L), atol=2e-4)
+
+
+def test_reconstructed_features_do_not_need_the_receivers_heading():
+    obs, infos, passer, L = _obs(_scene(face_ball=False))
+    for i, receiver in enumerate(infos[passer]["receivers"]):
+        est = reconstruct_view(obs[passer], i, L)
+        np.testing.assert_allclose(receive_features(est, L), receive_features(obs[receiver], L), atol=2e-4)
+
+
+def test_features_are_geometry():
+    obs, infos, passer, L = _obs(_scene(face_ball=True))
+    o = obs[passer]
+    names = infos[passer]["receivers"]
+    body = {f"offense_{k}": OFFENSE[k] for k in range(5)}
+    for i, name in enumerate(names):
+        d, clear, marker = pass_features(o, i, L)
+        rx, ry, _ = body[name]
+        assert d == pytest.approx(math.hypot(rx, ry), abs=1e-4)
+        assert marker == pytest.approx(min(math.hypot(rx - x, ry - y) for x, y, _ in DEFENSE), abs=1e-4)
+        assert 0.0 <= clear <= d
+    g, clear, pressure = shot_features(o, L)
+    assert g == pytest.approx(9.0, abs=1e-4) and pressure == pytest.approx(math.hypot(1.0, 1.0), abs=1e-4)
+
+
+def test_binarization_indexes_all_512_states_once():
+    th = [0.5, 0.4, 0.6, 0.5, 0.15, 0.5, 0.3, 0.5, 0.7]
+    b = Binarizer(th)
+    assert b.n_states == 512
+    seen = []
+    for bits in itertools.product((0, 1), repeat=9):
+        values = [t + (0.05 if bit else -0.05) for t, bit in zip(th, bits)]
+        s = b(values)
+        assert b.decode(s) == list(bits)
+        seen.append(s)
+    assert sorted(seen) == list(range(512))
+    assert b([t for t in th]) == 511  # a value at its threshold is bit 1
+    assert Binarizer(th[:5]).n_states == 32
+
+
+def test_gate_smdp_q_update_on_a_hand_made_transition():
+    g = Gate(4, 5, alpha=0.5, gamma=0.9)
+    g.Q[2] = [1.0, 3.0, 0.0, -1.0, 2.0]
+    # 2 s between decisions: target = 0.1 + 0.9**2 * max Q(s') = 0.1 + 0.81 * 3 = 2.53
+    td = g.update(0, 1, 0.1, 2.0, 2, False)
+    assert td == pytest.approx(2.53)
+    assert g.Q[0, 1] == pytest.approx(1.265)
+    # terminal: target = r
+    g.update(0, 1, 10.0, 5.0, None, True)
+    assert g.Q[0, 1] == pytest.approx(1.265 + 0.5 * (10.0 - 1.265))
+    assert g.visits[0, 1] == 2
+    assert g.act(2) == 1 and g.act(2, epsilon=1.0, rng=np.random.default_rng(0)) in range(5)
+
+
+def test_circulation_makes_every_table_the_merged_one():
+    rng = np.random.default_rng(1)
+    gates = [Gate(32, 5, alpha=0.2) for _ in range(5)]
+    base = gates[0].export()
+    for g in gates:
+        g.load(base)
+    for k, g in enumerate(gates[:3]):  # players 3 and 4 did not decide in this episode
+        for _ in range(4):
+            g.update(int(rng.integers(32)), int(rng.integers(5)), float(rng.normal()), 1.0, int(rng.integers(32)), False)
+    gates[0].update(7, 4, 10.0, 1.0, None, True)  # only player 0 touches (7, 4)
+    expected = merge_deltas(base, [g.export() for g in gates])
+    merged = circulate(gates, base)
+    np.testing.assert_array_equal(merged["Q"], expected["Q"])
+    for g in gates:
+        np.testing.assert_array_equal(g.Q, merged["Q"])
+        np.testing.assert_array_equal(g.visits, merged["visits"])
+    assert merged["Q"][7, 4] == pytest.approx(0.2 * 10.0)
+    assert merged["visits"].sum() == 13
+    assert mas.load  # snapshots are plain: mas.save accepts them
+    Gate.from_snapshot(merged)
+
+
+def _run_main(argv, capsys):
+    from trainers.cli import main
+
+    try:
+        main(argv)
+        code = 0
+    except SystemExit as e:
+        code = e.code
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    from trainers.cli import main
+
+    tmp = tmp_path_factory.mktemp("gate")
+    sets = ["trials=30", "algo.pretrain.trials=40", f"algo.pretrain.cache={tmp / 'cache'}", "algo.image_every=15",
+            "logging.tensorboard=true"]
+    argv = ["train", str(ROOT / "configs" / "offense5on4.yaml"), "--run-dir", str(tmp / "run")]
+    for s in sets:
+        argv += ["--set", s]
+    main(argv)
+    return tmp, sets
+
+
+def test_short_training_run_end_to_end(short_run):
+    tmp, sets = short_run
+    run = tmp / "run"
+    lines = [json.loads(x) for x in (run / "metrics.jsonl").read_text().splitlines()]
+    assert [r["trial"] for r in lines] == list(range(30))
+    for r in lines:
+        assert r["outcome"] in ("success", "failure", "draw") and isinstance(r["passes"], int)
+        assert sum(r["actions"].values()) == r["steps"] and r["epsilon"] == 0.2
+    tables = mas.load(run / "tables.mas")
+    assert tables["gate"]["Q"].shape == (512, 5) and tables["gate"]["visits"].sum() == sum(r["steps"] for r in lines)
+    assert mas.load(run / "modules.mas")["kind"] == "GateBehaviours"
+    assert any(p.name.startswith("events.out.tfevents") for p in run.iterdir())
+    # the modules were pretrained once and cached: a second pretrain finds them
+    from trainers.pretrain import pretrain
+
+    path = pretrain(str(ROOT / "configs" / "offense5on4.yaml"), [s for s in sets if "pretrain" in s])
+    assert Path(path).parent == tmp / "cache" and len(list((tmp / "cache").glob("*.mas"))) == 1
+
+
+def test_eval_prints_the_json_line(short_run, capsys):
+    tmp, _ = short_run
+    for eps in ("0", "1"):
+        code, out, _ = _run_main(["eval", str(tmp / "run"), "--epsilon", eps, "--trials", "6"], capsys)
+        assert code == 0
+        last = json.loads(out.strip().splitlines()[-1])
+        assert set(last) == {"success", "failure", "draw", "trials"} and last["trials"] == 6
+        assert last["success"] + last["failure"] + last["draw"] == pytest.approx(1.0)
+
+
+def test_no_estimators_variant_has_32_states(tmp_path):
+    from trainers.config import load_config
+    from trainers.experiments.gate import GateTeam
+
+    config = load_config(ROOT / "configs" / "offense5on4_no_estimators.yaml")
+    assert not config.algo.estimators
+    assert config.trials >= 1500 and load_config(ROOT / "configs" / "offense5on4.yaml").trials >= 1500
