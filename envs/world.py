@@ -68,12 +68,10 @@ class World:
         self.n_robots = n_robots
         n = n_robots + 1  # bodies: robots 0..n-1, then the ball
         # State mirrors of the pymunk bodies, refreshed after every frame.
-        # One (n, 6) array in pymunk.batch's layout; the named mirrors are views into it.
-        self._state = np.zeros((n, 6))
-        self.angle = self._state[:, 0]
-        self.pos = self._state[:, 1:3]
-        self.vel = self._state[:, 3:5]
-        self.spin = self._state[:, 5]
+        # `s`: per body [angle, x, y, vx, vy, w] as plain floats (pymunk.batch's layout), refreshed
+        # every frame; the numpy views `pos`, `angle`, `vel`, `spin` are built from it on demand.
+        self.s: list[list[float]] = [[0.0] * 6 for _ in range(n)]
+        self._array: np.ndarray | None = None
         self._state_buf = pb.Buffer()
         self._cmd = np.zeros((n, 3))  # (vx, vy, w) written to pymunk each frame; sized in reset
         self._cmd_buf = pb.Buffer()
@@ -184,9 +182,33 @@ class World:
         buf = self._state_buf
         buf.clear()
         pb.get_space_bodies(self.space, _STATE_FIELDS, buf)
-        s = np.frombuffer(buf.float_buf(), dtype=np.float64)
-        self._state.flat[:] = s[: self._state.size]
-        self.s = self._state.tolist()  # plain floats for the per-robot loops
+        n = self.n_robots + 1
+        self.s = np.frombuffer(buf.float_buf(), dtype=np.float64)[: 6 * n].reshape(n, 6).tolist()
+        self._array = None
+
+    @property
+    def state_array(self) -> np.ndarray:
+        """(n_robots + 1, 6) read-only array of `s` (angle, x, y, vx, vy, w per body)."""
+        if self._array is None:
+            self._array = np.array(self.s)
+            self._array.flags.writeable = False
+        return self._array
+
+    @property
+    def angle(self) -> np.ndarray:
+        return self.state_array[:, 0]
+
+    @property
+    def pos(self) -> np.ndarray:
+        return self.state_array[:, 1:3]
+
+    @property
+    def vel(self) -> np.ndarray:
+        return self.state_array[:, 3:5]
+
+    @property
+    def spin(self) -> np.ndarray:
+        return self.state_array[:, 5]
 
     def step(self, commands: np.ndarray, ball_modes: np.ndarray) -> None:
         """Advance one control frame.
@@ -250,26 +272,25 @@ class World:
         for i in sorted(self.in_region):
             mode = modes[i]
             if mode == BALL_KICK and self.cooldown[i] <= 0.0:
-                th = float(self.angle[i])
-                heading = np.array((math.cos(th), math.sin(th)))
+                th, _, _, vx, vy, _ = self.s[i]
+                hx, hy = math.cos(th), math.sin(th)
                 # The kick adds to the robot's own forward motion, like a real plunger.
-                speed = p.kick_speed + max(0.0, float(self.vel[i] @ heading))
-                ball.velocity = (float(heading[0] * speed), float(heading[1] * speed))
+                speed = p.kick_speed + max(0.0, vx * hx + vy * hy)
+                ball.velocity = (hx * speed, hy * speed)
                 self.cooldown[i] = p.kick_cooldown
                 self.kicked_recently = True
                 self.kicked_by = self.last_touch = i
-                self.vel[n] = heading * speed
-                self.s[n][3:5] = self.vel[n].tolist()
+                self.s[n][3:5] = [hx * speed, hy * speed]
+                self._array = None
                 return
             if mode == BALL_HOLD:
-                th = self.angle[i]
+                th, x, y, vx, vy, _ = self.s[i]
                 r = p.robot_radius + p.ball_radius + 0.01
-                front = self.pos[i] + r * np.array((math.cos(th), math.sin(th)))
-                ball.position = (float(front[0]), float(front[1]))
-                ball.velocity = (float(self.vel[i, 0]), float(self.vel[i, 1]))
-                self.pos[n] = front
-                self.vel[n] = self.vel[i]
-                self.s[n][1:5] = self._state[n, 1:5].tolist()
+                fx, fy = x + r * math.cos(th), y + r * math.sin(th)
+                ball.position = (fx, fy)
+                ball.velocity = (vx, vy)
+                self.s[n][1:5] = [fx, fy, vx, vy]
+                self._array = None
                 self.last_touch = i
                 return
 
