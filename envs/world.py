@@ -83,6 +83,7 @@ class World:
         self.in_region: set[int] = set()  # robots with the ball inside their kick region
         self.kicked_by = -1  # robot that kicked this frame, or -1
         self.last_touch = -1  # last robot that touched, held or kicked the ball (persists)
+        self.on_frame = None  # optional callable, called after every frame (e.g. to record video)
 
     # ----------------------------------------------------------------------------------- set-up
     def reset(self, robot_poses: np.ndarray, ball_pos, ball_vel=(0.0, 0.0)) -> None:
@@ -264,6 +265,8 @@ class World:
         self._read_state()
         if self.in_region:
             self._ball_device(ball_modes)
+        if self.on_frame is not None:
+            self.on_frame()
 
     def _ball_device(self, modes: np.ndarray) -> None:
         """Kick or hold the ball for robots that have it in their kick region (lowest index wins)."""

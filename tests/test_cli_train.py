@@ -75,12 +75,6 @@ def test_console_exit_status_is_2(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.parametrize("argv", [["watch", "runs/x"]])
-def test_unfilled_subcommands_exit_2(in_tmp, capsys, argv):
-    code, err = run_main(argv, capsys)
-    assert code == 2 and err.strip() == f"mas {argv[0]}: not implemented yet"
-
-
 # Macro actions for both players, so that random actions decide how an episode goes.
 ACTION_SENSITIVE = ["trials=3", "game.options.passer_actions=macro", "game.options.interceptor=learning"]
 

@@ -1,4 +1,4 @@
-"""The ``mas`` command: ``train``, ``eval``, ``reproduce``, ``watch``, ``bench``.
+"""The ``mas`` command: ``train``, ``eval``, ``reproduce``, ``pretrain``, ``watch``, ``bench``.
 
 ``main(argv)`` returns on success and raises ``SystemExit(code)`` otherwise. A config problem (unknown
 or ill-typed key, bad game option, unusable ``--run-dir``) prints ``error: <message naming the key>``
@@ -46,6 +46,13 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_watch(args: argparse.Namespace) -> int:
+    from trainers.watch import watch
+
+    watch(args.target, args.out, episodes=args.episodes, seed=args.seed, every=args.every)
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     import runpy
     from pathlib import Path
@@ -87,14 +94,6 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
-def _not_implemented(name: str) -> Handler:
-    def handler(args: argparse.Namespace) -> int:
-        print(f"mas {name}: not implemented yet", file=sys.stderr)
-        return 2
-
-    return handler
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="mas", description="Modular multi-agent RL for RoboCup MSL games.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -128,10 +127,17 @@ def build_parser() -> argparse.ArgumentParser:
                    help="table1: evaluation trials per row and seed (500)")
     p.set_defaults(handler=cmd_reproduce)
 
+    from trainers.pretrain import add_parser as add_pretrain
+
+    add_pretrain(sub)  # mas pretrain CONFIG: the gate's a-priori behaviour modules (trainers.pretrain)
+
     p = sub.add_parser("watch", help="render episodes of a run or a config")
     p.add_argument("target", metavar="RUN_DIR|CONFIG")
-    p.add_argument("--out", metavar="FILE.gif")
-    p.set_defaults(handler=_not_implemented("watch"))
+    p.add_argument("--out", metavar="FILE.gif", help="default: RUN_DIR/watch.gif, or <game>__<experiment>.gif")
+    p.add_argument("--episodes", type=_positive_int, default=1, metavar="N")
+    p.add_argument("--seed", type=int, default=0, metavar="S")
+    p.add_argument("--every", type=_positive_int, default=2, metavar="K", help="draw every K-th physics frame")
+    p.set_defaults(handler=cmd_watch)
 
     p = sub.add_parser("bench", help="run a speed benchmark from benchmarks/ (e.g. env_speed)")
     p.add_argument("name", nargs="?", metavar="NAME", help="benchmark script name; omit to list them")

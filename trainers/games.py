@@ -9,6 +9,7 @@ run folder.
 from __future__ import annotations
 
 import importlib
+from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any, Literal
 
 from envs import GAMES as GAME_MODULES  # the games' own registry: name -> module of parallel_env
@@ -20,10 +21,30 @@ GameName = Literal[tuple(GAME_MODULES)]  # type: ignore[valid-type]
 """Names of the registered games (the ``game.name`` of a config)."""
 
 
+_recorders: list = []
+
+
 def make_env(game: GameConfig, **extra: Any):
-    """Build the game's ``ParallelEnv`` from ``game.options`` (``extra``, e.g. ``render_mode``, wins)."""
+    """Build the game's ``ParallelEnv`` from ``game.options`` (``extra``, e.g. ``render_mode``, wins).
+
+    Inside a :func:`recording` block the env renders off-screen and hands frames to the recorder."""
     module = importlib.import_module(GAME_MODULES[game.name])
-    return module.parallel_env(**{**game.options, **extra})
+    if _recorders:
+        extra = {**extra, "render_mode": "rgb_array"}
+    env = module.parallel_env(**{**game.options, **extra})
+    if _recorders:
+        _recorders[-1].attach(env)
+    return env
+
+
+@contextmanager
+def recording(recorder):
+    """Envs made by :func:`make_env` in this block call ``recorder.attach(env)`` (see trainers.watch)."""
+    _recorders.append(recorder)
+    try:
+        yield recorder
+    finally:
+        _recorders.pop()
 
 
 def check_game(game: GameConfig, seed: int) -> None:
