@@ -1,0 +1,180 @@
+"""Distributed training (trainers.distributed): in-process equivalence, the trial-order merge, checkpoints
+and resume (SIGKILL), corrupt/failed checkpoints. No Ray here (see test_distributed_ray.py)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import mas
+from trainers.config import load_config
+from trainers.distributed import Options, checkpoint as ckpt
+from trainers.distributed import run as run_distributed
+from trainers.distributed.cli import main as dmain
+from trainers.distributed.program import apply_trial
+from trainers.distributed.workers import Worker
+from trainers.registry import RunContext
+from trainers.run_dir import MetricsLogger, make_run_dir
+from trainers.tabular import TabularTeam
+
+ROOT = Path(__file__).resolve().parents[1]
+CFG = str(ROOT / "configs" / "pass3on1_multi_schedule.yaml")
+# a short schedule and an early module assignment so a few dozen trials exercise the whole learner
+TINY = ["game.options.schedule_stage=6", "algo.learners.passer_0.min_experience=60", "logging.tensorboard=false"]
+
+
+def records(run: Path) -> list[dict]:
+    out = []
+    for line in (run / "metrics.jsonl").read_text().splitlines():
+        rec = json.loads(line)
+        rec.pop("wall_s", None)
+        out.append(rec)
+    return out
+
+
+def same(x, y) -> bool:
+    if isinstance(x, dict):
+        return isinstance(y, dict) and x.keys() == y.keys() and all(same(x[k], y[k]) for k in x)
+    if isinstance(x, (list, tuple)):
+        return isinstance(y, (list, tuple)) and len(x) == len(y) and all(same(a, b) for a, b in zip(x, y))
+    if isinstance(x, np.ndarray):
+        return isinstance(y, np.ndarray) and x.shape == y.shape and np.array_equal(x, y)
+    return x == y
+
+
+def train_in_process(run: Path, trials: int, options: Options) -> dict:
+    config = load_config(CFG, [f"trials={trials}", *TINY])
+    make_run_dir(config, run)
+    with MetricsLogger(run, tensorboard=False) as logger:
+        return run_distributed(config, RunContext(run, logger), options)
+
+
+def test_workers0_is_exactly_the_single_process_run(tmp_path):
+    from trainers.cli import main
+
+    main(["train", CFG, "--run-dir", str(tmp_path / "single"), "--set", "trials=16", *sum((["--set", s] for s in TINY), [])])
+    train_in_process(tmp_path / "dist", 16, Options(workers=0, checkpoint_every=0))
+    assert records(tmp_path / "dist") == records(tmp_path / "single")
+    assert same(mas.load(tmp_path / "dist" / "tables.mas"), mas.load(tmp_path / "single" / "tables.mas"))
+    assert [p.name for p in ckpt.list_checkpoints(tmp_path / "dist")] == ["ckpt-000000016.mas"]  # the final one
+
+
+def test_master_replay_reproduces_the_worker_tables():
+    """The learner applying a worker's transitions to the tables the worker started from ends in the
+    worker's own end state (the merge loses nothing and adds nothing)."""
+    config = load_config(CFG, ["trials=8", *TINY])
+    worker = Worker(config.model_dump(mode="json"))
+    try:
+        master = TabularTeam(worker.env, config.algo.learners, config.seed)
+        start = master.export()
+        out = worker.run_batch([0, 1, 2, 3, 4, 5], 0, start)
+        assert [r[0] for r in out["results"]] == list(range(6))
+        assert all(len(r[2]["passer_0"]) > 0 for r in out["results"])
+        for _trial, _rec, transitions in out["results"]:
+            apply_trial(master, transitions)
+        assert same(master.export(), worker.team.team.export())
+        again = worker.run_batch([0, 1, 2, 3, 4, 5], 0, start)  # a re-run batch gives the same results
+        assert [r[1]["outcome"] for r in again["results"]] == [r[1]["outcome"] for r in out["results"]]
+        assert same([r[2] for r in again["results"]], [r[2] for r in out["results"]])
+    finally:
+        worker.close()
+
+
+def _cli(*args: str) -> list[str]:
+    return [sys.executable, "-m", "trainers.distributed", "train", *args]
+
+
+def test_sigkill_and_resume_is_identical_to_an_uninterrupted_run(tmp_path):
+    trials, every = 40, 5
+    common = ["--workers", "0", "--checkpoint-every", str(every), "--set", f"trials={trials}",
+              *sum((["--set", s] for s in TINY), [])]
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    killed = tmp_path / "killed"
+    proc = subprocess.Popen(_cli(CFG, "--run-dir", str(killed), *common), cwd=ROOT, env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 60
+        while not (killed / "checkpoints" / "ckpt-000000015.mas").exists():  # a few checkpoints in
+            assert proc.poll() is None and time.monotonic() < deadline, "the run ended before it was killed"
+            time.sleep(0.01)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=10)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == -signal.SIGKILL
+    assert not (killed / "tables.mas").exists()
+    before = len(records(killed))
+    assert before >= 15
+    dmain(["train", "--resume", str(killed), "--workers", "0", "--checkpoint-every", str(every)])
+
+    whole = tmp_path / "whole"
+    dmain(["train", CFG, "--run-dir", str(whole), *common])
+    got, want = records(killed), records(whole)
+    assert [r["trial"] for r in got] == list(range(trials))  # every trial exactly once
+    assert got == want
+    assert same(mas.load(killed / "tables.mas"), mas.load(whole / "tables.mas"))
+
+
+def test_resume_of_a_finished_run_changes_nothing(tmp_path):
+    run = tmp_path / "run"
+    train_in_process(run, 6, Options(workers=0, checkpoint_every=4))
+    first = (run / "metrics.jsonl").read_bytes()
+    dmain(["train", "--resume", str(run), "--workers", "0"])
+    assert (run / "metrics.jsonl").read_bytes() == first
+
+
+def test_corrupt_checkpoint_is_a_clear_error_naming_the_file(tmp_path, capsys):
+    run = tmp_path / "run"
+    train_in_process(run, 10, Options(workers=0, checkpoint_every=4))
+    files = ckpt.list_checkpoints(run)
+    assert [p.name for p in files] == ["ckpt-000000008.mas", "ckpt-000000010.mas"]  # the last two kept
+    newest = files[-1]
+    newest.write_bytes(newest.read_bytes()[: newest.stat().st_size // 2])  # truncated
+    with pytest.raises(ckpt.CheckpointError, match=r"ckpt-000000010\.mas is corrupt.*ckpt-000000008\.mas is kept"):
+        ckpt.latest_checkpoint(run)
+    with pytest.raises(SystemExit) as exc:
+        dmain(["train", "--resume", str(run), "--workers", "0"])
+    assert exc.value.code == 2
+    assert "ckpt-000000010.mas is corrupt" in capsys.readouterr().err
+    assert ckpt.load_checkpoint(files[0])["trials"] == 8  # the previous one is intact
+    newest.unlink()  # following the hint resumes from the previous checkpoint
+    dmain(["train", "--resume", str(run), "--workers", "0"])
+    assert [r["trial"] for r in records(run)] == list(range(10))
+
+
+def test_failed_checkpoint_write_keeps_the_previous_one(tmp_path, monkeypatch):
+    run = tmp_path / "run"
+    train_in_process(run, 4, Options(workers=0, checkpoint_every=2))
+    files = ckpt.list_checkpoints(run)
+    contents = {p: p.read_bytes() for p in files}
+
+    def failing_replace(src, dst):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(os, "replace", failing_replace)
+    with pytest.raises(OSError):
+        ckpt.save_checkpoint(run, {**ckpt.load_checkpoint(files[-1]), "trials": 6})
+    monkeypatch.undo()
+    assert ckpt.list_checkpoints(run) == files
+    assert {p: p.read_bytes() for p in files} == contents
+    assert not [p for p in (run / "checkpoints").iterdir() if p.name.startswith(".tmp")]
+    assert ckpt.latest_checkpoint(run)["trials"] == 4
+
+
+def test_options_are_validated():
+    from trainers.config import ConfigError
+
+    for bad in (dict(workers=-1), dict(batch=0), dict(max_staleness=-2), dict(keep=0)):
+        with pytest.raises(ConfigError):
+            Options(**bad)
+    assert Options(batch=4).lag(3) == 2 and Options(batch=4, max_staleness=5).lag(3) == 1
+    assert Options(batch=4, max_staleness=0).lag(8) == 0

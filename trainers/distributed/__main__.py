@@ -1,0 +1,3 @@
+from trainers.distributed.cli import main
+
+main()

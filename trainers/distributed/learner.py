@@ -1,0 +1,324 @@
+"""The driver-side learner: schedules batches of trials on workers, merges their experience in trial
+order into the master tables, circulates the merged tables, logs, checkpoints, survives worker deaths.
+
+Schedule (deterministic, independent of timing and of how many workers there are):
+
+- trials ``start..total-1`` are cut into batches of ``batch`` consecutive trials; batch ``j`` covers
+  trials ``start + j*batch ...``; one remote call plays one batch (an episode of the 3-on-1 game is
+  ~50 ms, so a call is far above Ray's ~1 ms overhead and the table load is amortized over the batch);
+- ``M_v`` is the master after merging batches ``0..v-1`` (``M_0``: the start tables). Batch ``j`` is
+  played on ``M_{max(0, j - lag)}`` with ``lag = max_staleness // batch``; within the batch the worker
+  learns from its own trials as the single-process run does;
+- the learner applies batch results strictly in trial order (a batch that returns early waits in a
+  buffer): trial ``k``'s transitions go into the master only after those of every trial ``< k``, per
+  agent in the order they were observed (``program.apply_trial``);
+- so a trial is played on tables that lack at most ``lag * batch <= max_staleness`` earlier trials
+  (its *staleness*, logged as ``perf/staleness``): the bound is enforced by not dispatching batch ``j``
+  before batch ``j - lag`` is merged, i.e. at most ``lag + 1`` batches are in flight. The default
+  ``max_staleness = (workers - 1) * batch`` keeps every worker busy; ``max_staleness=0`` is the
+  sequential schedule (one batch at a time).
+- Each trial's action noise comes from its own stream ``trial_rng(seed, k)``. Together with the fixed
+  schedule this makes a Ray run a deterministic function of (config, batch, max_staleness): the same
+  tables and metrics (but ``wall_s``) whatever the number of workers, their speed, or their deaths.
+
+``workers=0`` runs in the driver without Ray: exactly the single-process ``modular`` run (one team,
+one continuing RNG stream), plus checkpoints. A worker whose process dies is restarted by Ray
+(``max_restarts``) and the batch it was playing is re-submitted with the same tables and trials; the
+learner merges each batch once (by batch index), so every trial is played to completion and logged
+exactly once. Workers are managed here, not by ``ray.util.ActorPool`` (which drops a restarted actor).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+import uuid
+from collections import deque
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, Optional
+
+from tqdm import tqdm
+
+import mas
+from trainers.config import ConfigError, dump_config
+from trainers.distributed import checkpoint as ckpt
+from trainers.distributed.program import apply_trial
+
+TABLES = "tables.mas"
+
+
+@dataclass
+class Options:
+    """How a run is distributed (``mas train --workers/--address/--batch/--max-staleness/...``)."""
+
+    workers: Optional[int] = None        # 0: in the driver, no Ray; None: one Ray worker per CPU
+    address: Optional[str] = None        # None: embedded local Ray; "auto" | "HOST:PORT": join a cluster
+    batch: int = 8                       # trials per remote call
+    max_staleness: Optional[int] = None  # trials; None: (workers - 1) * batch
+    checkpoint_every: int = 100          # trials between checkpoints (0: none but the final one)
+    keep: int = 2                        # checkpoints kept
+    max_restarts: int = 3                # restarts per worker before the run fails
+
+    def __post_init__(self):
+        if self.workers is not None and self.workers < 0:
+            raise ConfigError(f"--workers: must be >= 0, got {self.workers}")
+        if self.batch < 1:
+            raise ConfigError(f"--batch: must be >= 1, got {self.batch}")
+        if self.max_staleness is not None and self.max_staleness < 0:
+            raise ConfigError(f"--max-staleness: must be >= 0, got {self.max_staleness}")
+        if self.checkpoint_every < 0 or self.keep < 1 or self.max_restarts < 0:
+            raise ConfigError("--checkpoint-every >= 0, keep >= 1, max_restarts >= 0 needed")
+
+    def lag(self, workers: int) -> int:
+        staleness = (workers - 1) * self.batch if self.max_staleness is None else self.max_staleness
+        return staleness // self.batch
+
+
+def run(config, ctx, options: Options | None = None) -> dict[str, Any]:
+    """Train ``config`` into ``ctx.run_dir`` (resuming from its newest checkpoint if it has one).
+
+    Returns a summary: ``{"mode", "workers", "trials", "restarts", "lag", "merge_s", "wall_s"}``.
+    """
+    options = options or Options(workers=ctx.workers, address=ctx.address)
+    run_dir = Path(ctx.run_dir)
+    state = ckpt.latest_checkpoint(run_dir)
+    start = 0
+    if state is None:
+        ckpt.truncate_metrics(run_dir, 0)  # a resumed run killed before its first checkpoint starts over
+    else:
+        if state["config"] != dump_config(config):
+            raise ConfigError(f"{run_dir}: config.yaml differs from the config its checkpoint was made with")
+        start = int(state["trials"])
+        ckpt.truncate_metrics(run_dir, int(state["metrics_offset"]))
+        ckpt.restore_logger(ctx.logger, state["logger"])
+        print(f"mas train: resuming {run_dir} at trial {start} of {config.trials}", file=sys.stderr)
+    if options.workers == 0:
+        return _run_in_process(config, ctx, options, state, start)
+    return _run_ray(config, ctx, options, state, start)
+
+
+# ------------------------------------------------------------------------------------------ shared
+def _checkpoint(run_dir: Path, config, options: Options, logger, trials: int, learners: dict,
+                rng_state, mode: str) -> Path:
+    """Save a checkpoint; the caller then reloads its tables from ``learners``.
+
+    ``ModularAgent.from_snapshot(export())`` rebuilds the planners' sweep queues, which can change the
+    order of later backups (differences ~1e-17 in Q). Passing every run through the snapshot at each
+    checkpoint makes an uninterrupted run and a killed-and-resumed one identical to the bit; with
+    ``checkpoint_every=0`` (only the final checkpoint) ``workers=0`` is the single-process run exactly.
+    """
+    return ckpt.save_checkpoint(run_dir, {
+        "trials": trials, "learners": learners, "rng": rng_state, "mode": mode,
+        "metrics_offset": ckpt.metrics_offset(run_dir), "logger": ckpt.logger_state(logger),
+        "config": dump_config(config), "options": asdict(options)}, keep=options.keep)
+
+
+def _due(options: Options, before: int, after: int, total: int) -> bool:
+    """A checkpoint is due when the merged-trial count crosses a multiple of checkpoint_every (or ends)."""
+    if after >= total:
+        return True
+    k = options.checkpoint_every
+    return k > 0 and after // k > before // k
+
+
+def _bar(config, start: int):
+    return tqdm(total=config.trials, initial=start, desc=f"{config.game.name} {config.experiment}",
+                unit="trial", disable=None)
+
+
+def _postfix(bar, logger, done: int, t0: float, **extra) -> None:
+    bar.set_postfix(success_50=f"{logger.recent_rate():.0%}", eps=f"{done / max(time.perf_counter() - t0, 1e-9):.1f}",
+                    **extra)
+
+
+def _finish(run_dir: Path, config, learners: dict) -> None:
+    mas.save({"learners": learners, "trials": config.trials}, run_dir / TABLES)
+
+
+# -------------------------------------------------------------------------------------- in-process
+def _run_in_process(config, ctx, options: Options, state, start: int) -> dict[str, Any]:
+    from trainers.experiments.modular import record
+    from trainers.games import make_env
+    from trainers.tabular import TabularTeam, episode_seed
+
+    run_dir, logger = Path(ctx.run_dir), ctx.logger
+    env = make_env(config.game)
+    team = TabularTeam(env, config.algo.learners, config.seed)
+    if state is not None:
+        team.load(state["learners"])
+        if state.get("rng") is not None:
+            team.rng.bit_generator.state = state["rng"]
+    env_s = learner_s = 0.0
+    t0 = time.perf_counter()
+    logger.scalar("perf/workers", 0, start)
+    logger.scalar("perf/staleness", 0, start)
+    try:
+        with _bar(config, start) as bar:
+            for k in range(start, config.trials):
+                t = time.perf_counter()
+                stats = team.play_episode(env, episode_seed(config.seed, k), options={"trial": k})
+                env_s, learner_s = env_s + stats.env_s, learner_s + stats.learner_s
+                logger.write({**record(k, stats), "wall_s": time.perf_counter() - t})
+                bar.update()
+                _postfix(bar, logger, k + 1 - start, t0)
+                if _due(options, k, k + 1, config.trials):
+                    tables = team.export()
+                    _checkpoint(run_dir, config, options, logger, k + 1, tables, team.rng.bit_generator.state,
+                                "in-process")
+                    team.load(tables)  # continue from exactly what was saved (see _checkpoint)
+        logger.scalar("perf/learner_fraction", learner_s / max(env_s, 1e-9), config.trials)
+        _finish(run_dir, config, team.export())
+    finally:
+        env.close()
+    return {"mode": "in-process", "workers": 0, "trials": config.trials - start, "restarts": 0, "lag": 0,
+            "merge_s": 0.0, "wall_s": time.perf_counter() - t0}
+
+
+# ---------------------------------------------------------------------------------------------- ray
+def _init_ray(options: Options) -> bool:
+    """Connect to (or start) Ray; returns whether this call started it (and must shut it down)."""
+    import ray
+
+    if ray.is_initialized():
+        return False
+    import trainers
+
+    root = str(Path(trainers.__file__).resolve().parents[1])  # workers import mas/envs/trainers from here
+    paths = [root] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p and p != root]
+    runtime_env = {"env_vars": {"PYTHONPATH": os.pathsep.join(paths)}}
+    if options.address:
+        ray.init(address=options.address, runtime_env=runtime_env, log_to_driver=False)
+    else:
+        cpus = max(os.cpu_count() or 1, options.workers or 0)
+        ray.init(num_cpus=cpus, runtime_env=runtime_env, include_dashboard=False, log_to_driver=False)
+    return True
+
+
+def _actor_errors():
+    import ray.exceptions as rex
+
+    return tuple(e for e in (getattr(rex, "RayActorError", None), getattr(rex, "ActorUnavailableError", None),
+                             getattr(rex, "ActorDiedError", None)) if e is not None)
+
+
+def _run_ray(config, ctx, options: Options, state, start: int) -> dict[str, Any]:
+    import ray
+
+    from trainers.distributed.workers import remote_worker_class
+    from trainers.games import make_env
+    from trainers.tabular import TabularTeam
+
+    run_dir, logger = Path(ctx.run_dir), ctx.logger
+    started = _init_ray(options)
+    actors: list = []
+    env = make_env(config.game)
+    try:
+        n_workers = options.workers
+        cpus = int(ray.cluster_resources().get("CPU", 1))
+        if n_workers is None:
+            n_workers = max(cpus, 1)
+        if n_workers > cpus:
+            raise ConfigError(f"--workers {n_workers}: the Ray cluster has only {cpus} CPUs")
+        lag = options.lag(n_workers)
+        B = options.batch
+        master = TabularTeam(env, config.algo.learners, config.seed)  # the master tables (never plays)
+        if state is not None:
+            master.load(state["learners"])
+        batches = [list(range(s, min(s + B, config.trials))) for s in range(start, config.trials, B)]
+        n_batches = len(batches)
+        errors = _actor_errors()
+
+        Actor = remote_worker_class(options.max_restarts)
+        data = config.model_dump(mode="json")
+        tag = uuid.uuid4().hex[:8]  # named actors: `ray list actors` shows them, tests find their pids
+        actors = [Actor.options(name=f"mas-worker-{i}-{tag}").remote(data) for i in range(n_workers)]
+        failures = [0] * n_workers
+        suspect = [False] * n_workers
+        idle = deque(range(n_workers))
+        retry: deque[int] = deque()                      # batches to re-run (their worker died)
+        versions = {0: ray.put(master.export())}         # v -> ObjectRef of M_v
+        inflight: dict = {}                              # ObjectRef -> (batch, worker)
+        done_results: dict[int, dict] = {}
+        next_batch = merged = restarts = 0
+        merge_s = 0.0
+        t0 = time.perf_counter()
+        logger.scalar("perf/workers", n_workers, start)
+
+        def version_of(j: int) -> int:
+            return max(0, j - lag)
+
+        def submit(j: int, w: int) -> None:
+            method = actors[w].run_batch
+            if suspect[w]:  # just died: let Ray hold the call until the restarted actor is up
+                method = method.options(max_task_retries=-1)
+            v = version_of(j)
+            inflight[method.remote(batches[j], v, versions[v])] = (j, w)
+
+        with _bar(config, start) as bar:
+            while merged < n_batches:
+                while idle and (retry or (next_batch < n_batches and version_of(next_batch) <= merged)):
+                    w = idle.popleft()
+                    if retry:
+                        submit(retry.popleft(), w)
+                    else:
+                        submit(next_batch, w)
+                        next_batch += 1
+                if not inflight:
+                    raise RuntimeError("no worker left to run the remaining trials")
+                ready, _ = ray.wait(list(inflight), num_returns=1)
+                for ref in ready:
+                    j, w = inflight.pop(ref)
+                    try:
+                        out = ray.get(ref)
+                    except errors as err:
+                        failures[w] += 1
+                        restarts += 1
+                        retry.append(j)
+                        print(f"mas train: worker {w} died during trials {batches[j][0]}..{batches[j][-1]} "
+                              f"({type(err).__name__}); re-running them", file=sys.stderr)
+                        if failures[w] <= options.max_restarts:
+                            suspect[w] = True
+                            idle.append(w)
+                        continue
+                    suspect[w] = False
+                    done_results[j] = out
+                    idle.append(w)
+                while merged in done_results:  # merge strictly in trial order
+                    out = done_results.pop(merged)
+                    tm = time.perf_counter()
+                    for _trial, _rec, transitions in out["results"]:
+                        apply_trial(master, transitions)
+                    merged += 1
+                    versions[merged] = ray.put(master.export())
+                    for v in [v for v in versions if v < merged - lag]:
+                        del versions[v]
+                    dt = time.perf_counter() - tm
+                    merge_s += dt
+                    for _trial, rec, _transitions in out["results"]:
+                        logger.write(rec)
+                    first, last = batches[merged - 1][0], batches[merged - 1][-1]
+                    staleness = first - (start + version_of(merged - 1) * B)  # trials missing from M_v
+                    logger.scalar("perf/merge_ms", 1000 * dt / len(out["results"]), last)
+                    logger.scalar("perf/staleness", staleness, last)
+                    logger.scalar("perf/workers", n_workers - sum(f > options.max_restarts for f in failures), last)
+                    logger.scalar("perf/restarts", restarts, last)
+                    bar.update(len(out["results"]))
+                    _postfix(bar, logger, last + 1 - start, t0, workers=n_workers)
+                    if _due(options, first, last + 1, config.trials):
+                        tables = master.export()
+                        _checkpoint(run_dir, config, options, logger, last + 1, tables, None, "ray")
+                        master.load(tables)
+        _finish(run_dir, config, master.export())
+        return {"mode": "ray", "workers": n_workers, "trials": config.trials - start, "restarts": restarts,
+                "lag": lag, "merge_s": merge_s, "wall_s": time.perf_counter() - t0}
+    finally:
+        for actor in actors:
+            try:
+                ray.kill(actor)
+            except Exception:  # noqa: BLE001 - already dead
+                pass
+        env.close()
+        if started:
+            ray.shutdown()
