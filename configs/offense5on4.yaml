@@ -19,11 +19,11 @@ algo:
   gamma: 0.95             # gate discount per simulated second (semi-Markov: gamma ** (frames * dt))
   q_init: 0.0
   thresholds:             # bit = value >= threshold
-    pass_value: 0.5       # V_pass: estimated probability that the receiver traps the pass
-    shot_value: 0.15      # V_shoot: discounted probability that dribble-shoot scores
-    receive_value: 0.5    # V_receive of receiver i's reconstructed view
+    pass_value: 0.7       # V_pass: estimated probability that the receiver traps the pass (median ~0.83)
+    shot_value: 0.2       # V_shoot: discounted probability that dribble-shoot scores (~75th percentile)
+    receive_value: 0.1    # V_receive of receiver i's reconstructed view (P(reception) x its V_shoot)
   pretrain:
-    trials: 2000          # random-behaviour episodes for the modules
+    trials: 3000          # random-behaviour episodes for the modules
     seed: 1000000
     gamma: 0.95
     cache: runs/cache     # behaviours-<hash of pretrain + game + bins>.mas

@@ -1,7 +1,7 @@
 # 5-on-4 offence game (paper §4, Fig. 15): the gate WITHOUT the receivers' state value estimators:
 # gate state = 4 pass values and 1 dribble-shoot value, binarized (32 states); otherwise as
 # the same two-layer gate, pretrained modules, 80 % greedy learning and circulation as Fig. 13.
-# every episode. The behaviour modules are pretrained first (cached; `mas pretrain` does it alone).
+# The behaviour modules are pretrained first (cached, shared with offense5on4.yaml: same pretrain key).
 # Run: mas train configs/offense5on4_no_estimators.yaml      Figures: mas reproduce fig15 --out DIR
 experiment: gate_no_estimators
 seed: 0
@@ -19,11 +19,11 @@ algo:
   gamma: 0.95             # gate discount per simulated second (semi-Markov: gamma ** (frames * dt))
   q_init: 0.0
   thresholds:             # bit = value >= threshold
-    pass_value: 0.5       # V_pass: estimated probability that the receiver traps the pass
-    shot_value: 0.15      # V_shoot: discounted probability that dribble-shoot scores
-    receive_value: 0.5    # V_receive of receiver i's reconstructed view
+    pass_value: 0.7       # V_pass: estimated probability that the receiver traps the pass (median ~0.83)
+    shot_value: 0.2       # V_shoot: discounted probability that dribble-shoot scores (~75th percentile)
+    receive_value: 0.1    # V_receive of receiver i's reconstructed view (P(reception) x its V_shoot)
   pretrain:
-    trials: 2000          # random-behaviour episodes for the modules
+    trials: 3000          # random-behaviour episodes for the modules
     seed: 1000000
     gamma: 0.95
     cache: runs/cache     # behaviours-<hash of pretrain + game + bins>.mas

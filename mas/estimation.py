@@ -8,14 +8,15 @@ the env). Nothing reads the simulator's truth.
 Features (each a small tuple of floats; ``*_state`` bins them into a module's state index)
     pass to receiver i  ``pass_features(obs, i)``: (distance to receiver i, clearance of the pass line:
                         the least distance of any defender from the segment me -> receiver i,
-                        marker: the least distance of any defender from receiver i)
+                        marker: the least distance of any defender from receiver i, pressure: the
+                        nearest defender's distance from me)
     dribble-shoot       ``shot_features(obs)``: (distance to the attacked goal's centre, clearance of the
                         shot line: the least distance of any defender from the segment me -> the open
                         part of the mouth (the post-to-post point farthest from every defender line),
-                        pressure: the nearest defender's distance)
+                        ahead: the number of defenders in front within 2 m of my way to the goal centre)
     receive             ``receive_features(obs)`` of a *receiver's* observation: (distance to the ball,
                         clearance of the incoming ball line ball -> me, my marker's distance, my
-                        distance to the attacked goal)
+                        distance to the attacked goal, defenders ahead of me on my way to it)
 
 Other's view reconstruction (``reconstruct_view(obs, i)``), paper §4 step 2: from the passer's own
 observation, every observed object (ball, teammates, defenders, goal centre and posts, own goal) is
@@ -94,12 +95,20 @@ def _line_clearance(points, ax, ay, bx, by, cap: float = MAX_RANGE) -> float:
     return min([seg_dist(x, y, ax, ay, bx, by) for x, y in points] + [cap])
 
 
-def pass_features(obs, i: int, layout: ObsLayout) -> tuple[float, float, float]:
-    """(distance, pass-line clearance, marker distance) of receiver ``i`` (0-based) in ``obs``'s frame."""
+def pass_features(obs, i: int, layout: ObsLayout) -> tuple[float, float, float, float]:
+    """(distance, pass-line clearance, marker distance, pressure) of receiver ``i`` (0-based) in ``obs``'s frame.
+
+    pressure: the nearest defender's distance from me (a pressed passer loses the ball while turning)."""
     rx, ry = _xy(obs, layout.receivers[i])
     dfn = [_xy(obs, p) for p in layout.defenders]
     marker = min([math.hypot(x - rx, y - ry) for x, y in dfn] + [MAX_RANGE])
-    return math.hypot(rx, ry), _line_clearance(dfn, 0.0, 0.0, rx, ry), marker
+    pressure = min([math.hypot(x, y) for x, y in dfn] + [MAX_RANGE])
+    return math.hypot(rx, ry), _line_clearance(dfn, 0.0, 0.0, rx, ry), marker, pressure
+
+
+def defenders_ahead(dfn, gx: float, gy: float, width: float = 2.0) -> int:
+    """Defenders in front of me (toward (gx, gy)) within ``width`` m of the segment me -> (gx, gy)."""
+    return sum(1 for x, y in dfn if x * gx + y * gy > 0.0 and seg_dist(x, y, 0.0, 0.0, gx, gy) < width)
 
 
 def open_goal_point(obs, layout: ObsLayout, n: int = 5) -> tuple[float, float]:
@@ -118,19 +127,22 @@ def open_goal_point(obs, layout: ObsLayout, n: int = 5) -> tuple[float, float]:
 
 
 def shot_features(obs, layout: ObsLayout) -> tuple[float, float, float]:
-    """(goal distance, shot-line clearance to the open part of the mouth, nearest defender distance)."""
-    gx, gy = open_goal_point(obs, layout)
+    """(goal distance, shot-line clearance to the open part of the mouth, defenders ahead on the way to the goal)."""
+    ox, oy = open_goal_point(obs, layout)
+    gx, gy = _xy(obs, layout.goal)
     dfn = [_xy(obs, p) for p in layout.defenders]
-    pressure = min([math.hypot(x, y) for x, y in dfn] + [MAX_RANGE])
-    return float(obs[layout.goal[1]]), _line_clearance(dfn, 0.0, 0.0, gx, gy), pressure
+    return float(obs[layout.goal[1]]), _line_clearance(dfn, 0.0, 0.0, ox, oy), float(defenders_ahead(dfn, gx, gy))
 
 
-def receive_features(obs, layout: ObsLayout) -> tuple[float, float, float, float]:
-    """(ball distance, incoming-line clearance, marker distance, goal distance) from a receiver's own view."""
+def receive_features(obs, layout: ObsLayout) -> tuple[float, float, float, float, float]:
+    """(ball distance, incoming-line clearance, marker distance, goal distance, defenders ahead) from a
+    receiver's own view."""
     bx, by = _xy(obs, layout.ball)
+    gx, gy = _xy(obs, layout.goal)
     dfn = [_xy(obs, p) for p in layout.defenders]
     marker = min([math.hypot(x, y) for x, y in dfn] + [MAX_RANGE])
-    return math.hypot(bx, by), _line_clearance(dfn, bx, by, 0.0, 0.0), marker, float(obs[layout.goal[1]])
+    return (math.hypot(bx, by), _line_clearance(dfn, bx, by, 0.0, 0.0), marker, float(obs[layout.goal[1]]),
+            float(defenders_ahead(dfn, gx, gy)))
 
 
 def reconstruct_view(obs, i: int, layout: ObsLayout, max_range: float = MAX_RANGE) -> np.ndarray:

@@ -73,13 +73,15 @@ def test_features_are_geometry():
     names = infos[passer]["receivers"]
     body = {f"offense_{k}": OFFENSE[k] for k in range(5)}
     for i, name in enumerate(names):
-        d, clear, marker = pass_features(o, i, L)
+        d, clear, marker, pressure = pass_features(o, i, L)
         rx, ry, _ = body[name]
         assert d == pytest.approx(math.hypot(rx, ry), abs=1e-4)
         assert marker == pytest.approx(min(math.hypot(rx - x, ry - y) for x, y, _ in DEFENSE), abs=1e-4)
+        assert pressure == pytest.approx(math.hypot(1.0, 1.0), abs=1e-4)
         assert 0.0 <= clear <= d
-    g, clear, pressure = shot_features(o, L)
-    assert g == pytest.approx(9.0, abs=1e-4) and pressure == pytest.approx(math.hypot(1.0, 1.0), abs=1e-4)
+    g, clear, ahead = shot_features(o, L)
+    # on the way from (0, 0) to the goal (9, 0): (1, 1), (1.2, -1.1), (2.5, 0.4) are within 2 m; (-0.6, 1.5) is behind
+    assert g == pytest.approx(9.0, abs=1e-4) and ahead == 3 and 0.0 <= clear < 1.0
 
 
 def test_binarization_indexes_all_512_states_once():
@@ -188,10 +190,27 @@ def test_eval_prints_the_json_line(short_run, capsys):
         assert last["success"] + last["failure"] + last["draw"] == pytest.approx(1.0)
 
 
-def test_no_estimators_variant_has_32_states(tmp_path):
+def test_configs_have_1500_trials_and_the_right_gate_sizes():
     from trainers.config import load_config
-    from trainers.experiments.gate import GateTeam
 
-    config = load_config(ROOT / "configs" / "offense5on4_no_estimators.yaml")
-    assert not config.algo.estimators
-    assert config.trials >= 1500 and load_config(ROOT / "configs" / "offense5on4.yaml").trials >= 1500
+    for name, estimators in (("offense5on4.yaml", True), ("offense5on4_no_estimators.yaml", False)):
+        config = load_config(ROOT / "configs" / name)
+        assert config.algo.name == "gate" and config.algo.estimators is estimators and config.trials >= 1500
+        assert config.algo.epsilon == 0.2
+
+def test_reproduce_fig15_writes_results_tables_and_plots(short_run):
+    from trainers.reproduce import fig13
+
+    tmp, sets = short_run
+    out = tmp / "fig15"
+    res = fig13.run(out, seeds=1, workers=1, overrides=[s for s in sets if "image_every" not in s]
+                    + ["trials=20", "logging.tensorboard=false"], eval_trials=4, figure="fig15")
+    assert set(res["configs"]) == {"estimators", "no_estimators"}
+    for name in ("results.json", "fig15.md", "fig15_rates.png", "fig15_passes.png"):
+        assert (out / name).is_file(), name
+    data = json.loads((out / "results.json").read_text())
+    assert len(data["configs"]["estimators"]["success_rate"][0]) == 20
+    assert set(data["checks"]) >= {"success_by_1000_ge_25", "greedy_eval_ge_45", "random_eval_le_10",
+                                   "no_estimators_5_points_lower", "passes_fall_in_second_half"}
+    assert "≈21 %" in (out / "fig15.md").read_text()
+    assert mas.load(out / "runs" / "no_estimators__seed0" / "tables.mas")["gate"]["Q"].shape == (32, 5)

@@ -4,29 +4,39 @@ estimation, a Q-learning gate on top, tables circulated among the five attackers
 Lower layer (given a priori, ``pretrain``): three ``mas.LearningModule`` s, each over its own small
 egocentric state binned from the features of ``mas.estimation`` (the observation of one attacker):
 
-    pass     (distance to the receiver | pass-line clearance | the receiver's marker distance)  1 action
-    shoot    (goal distance | shot-line clearance | nearest defender)                          1 action
-    receive  (ball distance | incoming-line clearance | marker | goal distance), own view      1 action
+    pass     (distance to the receiver | pass-line clearance | the receiver's marker distance |
+             pressure: nearest defender to me), 81 states                                       1 action
+    shoot    (goal distance | shot-line clearance | defenders ahead on the way to the goal), 36   1 action
+    receive  (incoming-line clearance | marker | goal distance | defenders ahead), own view, 81
+             states, chained to the shoot states (81 + 36 states)                               1 action
 
 The four "pass to receiver i" behaviours share the pass module, evaluated on receiver i's features.
 The behaviour values V are read from each module's planner (``planner.V[state]``).
 
 Pretrain procedure (``mas pretrain CONFIG`` / ``pretrain_behaviours``): ``algo.pretrain.trials``
 episodes of the configured game (env seeds ``pretrain.seed + k``) in which the passer picks one of
-its five behaviours uniformly at random. Each decision gives its behaviour's module a transition in
-that module's own state space, reward 1 for the behaviour's success, 0 otherwise:
+its five behaviours uniformly at random. Every other episode (``pretrain.scatter``) starts from a
+scattered scene instead of the game's own start (attackers anywhere in x in [-7.5, 7.5], defenders in
+x in [-6, 7.5] outside the penalty area, 1 m apart, random headings, the ball at a random attacker's
+device), so that situations near the goal, rare under random play, are seen too. Each decision
+gives its behaviour's module a transition in that module's own state space, reward 1 for the
+behaviour's success, 0 otherwise:
 
     pass to receiver i -> pass module: s = pass state of receiver i (passer's observation), terminal,
         r = 1 if the step ended with receiver i trapping the ball ("received" and receiver i is
-        the next passer), else 0 (intercepted, loose, out, a kick that did not come off ...);
-        and receive module: s = receive state of receiver i's *own* observation at the decision
-        (its own experience of the reception), the same terminal reward.
+        the next passer), else 0 (intercepted, loose, out, a kick that did not come off ...).
     dribble-shoot -> shoot module: r = 1 (terminal) on a goal; a dribble that goes on (the step
         ended at the decision cap with the same passer) is a non-terminal transition to the next
         shoot state, r = 0, duration = the step's seconds; anything else is terminal with r = 0.
+    receive module ("the value of receiving the ball from the receiver's own view"): receiver i's
+        *own* observation at the pass decision gives its receive state; a received pass moves it to
+        the shoot state of its own observation after the reception (r = 0, the step's duration), a
+        failed one ends (r = 0); the shoot transitions above are added to its shoot part too. So
+        V_receive = P(reception) x the discounted scoring value of where the receiver gets the ball:
+        how close the receiver is to achieving the team's goal once it has the ball.
 
-So V_pass and V_receive are estimated reception probabilities, V_shoot the discounted probability
-(module gamma per second) that dribbling on and shooting scores. Modules are stored with
+So V_pass is an estimated reception probability, V_shoot the discounted probability (module gamma
+per second) that dribbling on and shooting scores, V_receive their chain. Modules are stored with
 ``mas.save`` at ``<pretrain.cache>/behaviours-<hash>.mas``, the hash (sha256) taken over the
 pretrain section, the game options and the feature bins; a present file is loaded, not retrained.
 Each run folder gets a copy, ``modules.mas``.
@@ -78,11 +88,11 @@ TABLES = "tables.mas"
 MODULES = "modules.mas"
 ACTIONS = ("pass_1", "pass_2", "pass_3", "pass_4", "dribble_shoot")
 SHOOT = 4
-FEATURE_VERSION = 1
-# Bin edges of the modules' states (part of the pretrain cache key).
-PASS_EDGES = ((3.0, 6.0, 9.0), (0.6, 1.5), (1.2, 2.5))            # 4·3·3 = 36 states
-SHOT_EDGES = ((4.0, 7.0, 10.0), (0.8, 2.0), (1.5, 3.0))           # 36 states
-RECV_EDGES = ((3.0, 6.0, 9.0), (0.6, 1.5), (1.2, 2.5), (6.0, 10.0))  # 108 states
+FEATURE_VERSION = 3
+# Bin edges of the modules' states (part of the pretrain cache key); () = feature not used.
+PASS_EDGES = ((4.0, 8.0), (0.6, 1.5), (1.2, 2.5), (1.0, 2.0))            # 3·3·3·3 = 81 states
+SHOT_EDGES = ((4.0, 7.0, 10.0), (0.8, 2.0), (1.0, 2.0))                  # 4·3·3 = 36 states
+RECV_EDGES = ((), (0.6, 1.5), (1.2, 2.5), (6.0, 10.0), (1.0, 2.0))       # 81 states (+ 36 shoot states)
 GATE_STREAM = 0x6A7E
 PRETRAIN_STREAM = 0x9E7A
 
@@ -92,18 +102,19 @@ class _Strict(BaseModel):
 
 
 class PretrainConfig(_Strict):
-    trials: int = Field(2000, gt=0, description="Random-behaviour episodes the modules are trained on.")
+    trials: int = Field(3000, gt=0, description="Random-behaviour episodes the modules are trained on.")
     seed: int = Field(1_000_000, ge=0, description="Env seed of pretrain episode k is seed + k.")
     gamma: float = Field(0.95, ge=0.0, lt=1.0, description="Modules' discount per second.")
+    scatter: bool = Field(True, description="Every other pretrain episode starts from a scattered scene.")
     cache: str = Field("runs/cache", description="Folder of the cached module artifacts.")
 
 
 class Thresholds(_Strict):
     """Binarization: a value >= its threshold is bit 1."""
 
-    pass_value: float = Field(0.5, description="V_pass (estimated reception probability).")
-    shot_value: float = Field(0.15, description="V_shoot (discounted scoring probability).")
-    receive_value: float = Field(0.5, description="V_receive of a reconstructed receiver view.")
+    pass_value: float = Field(0.7, description="V_pass (estimated reception probability).")
+    shot_value: float = Field(0.2, description="V_shoot (discounted scoring probability).")
+    receive_value: float = Field(0.1, description="V_receive of a reconstructed receiver view.")
 
 
 class GateAlgoConfig(AlgoConfig):
@@ -156,46 +167,76 @@ def cache_path(config: ExperimentConfig) -> Path:
     return Path(config.algo.pretrain.cache) / f"behaviours-{pretrain_key(config)}.mas"
 
 
+def scattered_scene(rng, reach: float) -> dict:
+    """A random 5-on-4 situation anywhere on the field (pretraining; see the module docstring)."""
+    placed: list[tuple[float, float]] = []
+
+    def sample(x_lo, x_hi, ok):
+        while True:
+            x, y = float(rng.uniform(x_lo, x_hi)), float(rng.uniform(-5.0, 5.0))
+            if ok(x, y) and all((x - a) ** 2 + (y - b) ** 2 >= 1.0 for a, b in placed):
+                placed.append((x, y))
+                return x, y
+
+    off = [(*sample(-7.5, 7.5, lambda x, y: True), float(rng.uniform(-math.pi, math.pi))) for _ in range(5)]
+    dfn = [(*sample(-6.0, 7.5, lambda x, y: not (x > 6.4 and abs(y) < 3.6)), float(rng.uniform(-math.pi, math.pi)))
+           for _ in range(4)]
+    x, y, th = off[int(rng.integers(5))]
+    return {"offense": off, "defense": dfn, "ball": (x + reach * math.cos(th), y + reach * math.sin(th))}
+
+
 def pretrain_behaviours(config: ExperimentConfig, *, progress: bool = False) -> dict:
     """Train the pass, shoot and receive modules on random-behaviour episodes (see the module docstring)."""
     pc = config.algo.pretrain
     env = make_env(config.game)
     layout = ObsLayout(env.observation_names("offense_0"))
-    dt = env.world.params.frame_dt
-    bins = {"pass": FeatureBins(PASS_EDGES), "shoot": FeatureBins(SHOT_EDGES), "receive": FeatureBins(RECV_EDGES)}
-    modules = {k: mas.LearningModule(b.n_states, 1, gamma=pc.gamma) for k, b in bins.items()}
+    wp = env.world.params
+    dt, reach = wp.frame_dt, wp.robot_radius + wp.ball_radius + 0.01
+    pb, sb, rb = FeatureBins(PASS_EDGES), FeatureBins(SHOT_EDGES), FeatureBins(RECV_EDGES)
+    R = rb.n_states
+    modules = {"pass": mas.LearningModule(pb.n_states, 1, gamma=pc.gamma),
+               "shoot": mas.LearningModule(sb.n_states, 1, gamma=pc.gamma),
+               "receive": mas.LearningModule(R + sb.n_states, 1, gamma=pc.gamma)}
     counts = Counter()
     rng = np.random.default_rng((pc.seed, PRETRAIN_STREAM))
+
+    def shoot(t):  # a shoot transition into the shoot module and the receive module's shoot part
+        s, r, s2, tau, done = t
+        modules["shoot"].observe((s, 0, r, s2, tau, done))
+        modules["receive"].observe((R + s, 0, r, R + s2, tau, done))
+
     try:
         for k in tqdm(range(pc.trials), desc="pretrain", unit="trial", disable=not progress):
-            obs, infos = env.reset(seed=pc.seed + k)
+            options = {"scene": scattered_scene(rng, reach)} if pc.scatter and k % 2 else None
+            obs, infos = env.reset(seed=pc.seed + k, options=options)
             while env.agents:
                 p = next(a for a in env.agents if infos[a]["passer"])
                 a = int(rng.integers(5))
                 o = obs[p]
                 receivers = infos[p]["receivers"]
                 if a < SHOOT:
-                    s_pass = bins["pass"](pass_features(o, a, layout))
-                    s_recv = bins["receive"](receive_features(obs[receivers[a]], layout))
-                actions = {ag: (a if ag == p else 0) for ag in env.agents}
-                obs, _, _, _, infos = env.step(actions)
+                    s_pass = pb(pass_features(o, a, layout))
+                    s_recv = rb(receive_features(obs[receivers[a]], layout))
+                obs, _, _, _, infos = env.step({ag: (a if ag == p else 0) for ag in env.agents})
                 info = infos[p]
                 tau = info["frames"] * dt
                 if a < SHOOT:
-                    ok = info["event"] == "received" and infos[receivers[a]]["passer"]
-                    r = 1.0 if ok else 0.0
-                    modules["pass"].observe((s_pass, 0, r, 0, tau, True))
-                    modules["receive"].observe((s_recv, 0, r, 0, tau, True))
+                    q = receivers[a]
+                    ok = info["event"] == "received" and infos[q]["passer"]
+                    modules["pass"].observe((s_pass, 0, 1.0 if ok else 0.0, 0, tau, True))
+                    if ok:
+                        modules["receive"].observe((s_recv, 0, 0.0, R + sb(shot_features(obs[q], layout)), tau, False))
+                    else:
+                        modules["receive"].observe((s_recv, 0, 0.0, 0, tau, True))
                     counts["pass"] += 1
                     counts["pass_ok"] += int(ok)
                 else:
-                    s = bins["shoot"](shot_features(o, layout))
+                    s = sb(shot_features(o, layout))
                     if info["event"] == "time_cap" and infos[p]["passer"]:
-                        s2 = bins["shoot"](shot_features(obs[p], layout))
-                        modules["shoot"].observe((s, 0, 0.0, s2, tau, False))
+                        shoot((s, 0.0, sb(shot_features(obs[p], layout)), tau, False))
                     else:
                         goal = info["event"] == "goal"
-                        modules["shoot"].observe((s, 0, 1.0 if goal else 0.0, 0, tau, True))
+                        shoot((s, 1.0 if goal else 0.0, 0, tau, True))
                         counts["shot_end"] += 1
                         counts["goal"] += int(goal)
                     counts["shoot"] += 1
