@@ -177,22 +177,26 @@ def _run_in_process(config, ctx, options: Options, state, start: int) -> dict[st
 
 
 # ---------------------------------------------------------------------------------------------- ray
+def runtime_env() -> dict:
+    """Ray runtime env of the workers: ``PYTHONPATH`` leads to this checkout (harmless when installed)."""
+    import trainers
+
+    root = str(Path(trainers.__file__).resolve().parents[1])
+    paths = [root] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p and p != root]
+    return {"env_vars": {"PYTHONPATH": os.pathsep.join(paths)}}
+
+
 def _init_ray(options: Options) -> bool:
     """Connect to (or start) Ray; returns whether this call started it (and must shut it down)."""
     import ray
 
     if ray.is_initialized():
         return False
-    import trainers
-
-    root = str(Path(trainers.__file__).resolve().parents[1])  # workers import mas/envs/trainers from here
-    paths = [root] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p and p != root]
-    runtime_env = {"env_vars": {"PYTHONPATH": os.pathsep.join(paths)}}
     if options.address:
-        ray.init(address=options.address, runtime_env=runtime_env, log_to_driver=False)
+        ray.init(address=options.address, runtime_env=runtime_env(), log_to_driver=False)
     else:
         cpus = max(os.cpu_count() or 1, options.workers or 0)
-        ray.init(num_cpus=cpus, runtime_env=runtime_env, include_dashboard=False, log_to_driver=False)
+        ray.init(num_cpus=cpus, runtime_env=runtime_env(), include_dashboard=False, log_to_driver=False)
     return True
 
 

@@ -1,0 +1,118 @@
+"""Distributed training on a local Ray (2 CPUs): the result does not depend on the worker count, the
+staleness bound holds, a SIGKILLed worker is restarted and its trials re-run exactly once."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+ray = pytest.importorskip("ray")
+
+import mas  # noqa: E402
+from trainers.config import load_config  # noqa: E402
+from trainers.distributed import Options, run as run_distributed  # noqa: E402
+from trainers.distributed.learner import runtime_env  # noqa: E402
+from trainers.registry import RunContext  # noqa: E402
+from trainers.run_dir import MetricsLogger, make_run_dir  # noqa: E402
+
+from tests.test_distributed import CFG, TINY, records, same  # noqa: E402
+
+
+@pytest.fixture(scope="module", autouse=True)
+def local_ray():
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, runtime_env=runtime_env())
+    yield
+    ray.shutdown()
+
+
+class Logger(MetricsLogger):
+    """MetricsLogger that also keeps the scalars it was given."""
+
+    def __init__(self, *a, **k):
+        super().__init__(*a, **k)
+        self.scalars: list[tuple[str, float, int]] = []
+
+    def scalar(self, tag, value, step):
+        self.scalars.append((tag, float(value), step))
+        super().scalar(tag, value, step)
+
+
+def train(run: Path, trials: int, options: Options, extra=()) -> tuple[dict, Logger]:
+    config = load_config(CFG, [f"trials={trials}", *TINY, *extra])
+    make_run_dir(config, run)
+    with Logger(run, tensorboard=False) as logger:
+        return run_distributed(config, RunContext(run, logger), options), logger
+
+
+def test_worker_count_does_not_change_the_result(tmp_path):
+    """Same batch and staleness bound: 1 and 2 workers give the same tables and metrics, to the bit."""
+    one, _ = train(tmp_path / "one", 18, Options(workers=1, batch=3, max_staleness=3, checkpoint_every=9))
+    two, log = train(tmp_path / "two", 18, Options(workers=2, batch=3, max_staleness=3, checkpoint_every=9))
+    assert one["mode"] == two["mode"] == "ray" and one["lag"] == two["lag"] == 1
+    assert [r["trial"] for r in records(tmp_path / "two")] == list(range(18))
+    assert records(tmp_path / "one") == records(tmp_path / "two")
+    assert same(mas.load(tmp_path / "one" / "tables.mas"), mas.load(tmp_path / "two" / "tables.mas"))
+    staleness = [v for tag, v, _ in log.scalars if tag == "perf/staleness"]
+    assert max(staleness) == 3 and len(staleness) == 6  # one per batch, never above max_staleness
+    tags = {tag for tag, _, _ in log.scalars}
+    assert {"perf/workers", "perf/merge_ms", "perf/staleness"} <= tags
+
+
+def test_outcomes_match_the_sequential_schedule_within_noise(tmp_path):
+    """N=1 (sequential: staleness 0) vs N=2 (default bound: one batch) on the same seed, a random-side
+    interceptor: the outcome distributions agree within a tolerance (small trial counts: coarse)."""
+    extra = ["game.options.interceptor=random"]
+    seq, _ = train(tmp_path / "seq", 32, Options(workers=1, batch=4), extra)
+    par, log = train(tmp_path / "par", 32, Options(workers=2, batch=4), extra)
+    assert seq["lag"] == 0 and par["lag"] == 1
+    a, b = records(tmp_path / "seq"), records(tmp_path / "par")
+    assert [r["trial"] for r in b] == list(range(32))
+    for outcome in ("success", "failure", "draw"):
+        ra = sum(r["outcome"] == outcome for r in a) / len(a)
+        rb = sum(r["outcome"] == outcome for r in b) / len(b)
+        assert abs(ra - rb) <= 0.25, (outcome, ra, rb)
+    assert [r["trial"] for r in a[:4]] == [0, 1, 2, 3]
+    assert a[:4] == b[:4]  # the first batch is played on the same (start) tables with the same streams
+    assert max(v for tag, v, _ in log.scalars if tag == "perf/staleness") == 4
+
+
+def _worker_pids(prefix: str) -> list[int]:
+    names = [n for n in ray.util.list_named_actors() if n.startswith(prefix)]
+    return [ray.get(ray.get_actor(n).pid.remote()) for n in names]
+
+
+def test_killed_worker_is_restarted_and_its_trials_rerun_once(tmp_path):
+    trials, options = 40, Options(workers=2, batch=2, max_staleness=2, checkpoint_every=0, max_restarts=2)
+    result: dict = {}
+
+    def target():
+        try:
+            result["summary"], _ = train(tmp_path / "killed", trials, options)
+        except BaseException as err:  # noqa: BLE001 - reported by the main thread
+            result["error"] = err
+
+    thread = threading.Thread(target=target)
+    thread.start()
+    metrics = tmp_path / "killed" / "metrics.jsonl"
+    deadline = time.monotonic() + 60
+    while not (metrics.exists() and len(metrics.read_text().splitlines()) >= 6):
+        assert thread.is_alive() and time.monotonic() < deadline, result
+        time.sleep(0.02)
+    pids = _worker_pids("mas-worker-0-")
+    assert len(pids) == 1
+    os.kill(pids[0], signal.SIGKILL)  # mid-run: its batch is in flight
+    thread.join(timeout=120)
+    assert not thread.is_alive() and "error" not in result, result
+    assert result["summary"]["restarts"] >= 1
+    got = records(tmp_path / "killed")
+    assert [r["trial"] for r in got] == list(range(trials))  # exactly the configured trials, none twice
+    # and, the schedule being deterministic, exactly what an undisturbed run gives
+    train(tmp_path / "calm", trials, options)
+    assert got == records(tmp_path / "calm")
+    assert same(mas.load(tmp_path / "killed" / "tables.mas"), mas.load(tmp_path / "calm" / "tables.mas"))
