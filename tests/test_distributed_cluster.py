@@ -1,0 +1,80 @@
+"""A two-node Ray cluster on loopback (a head and a second `ray start --address` on this machine), and a
+tiny modular config trained through `--address`. Both nodes are this test's own `ray start --block`
+processes, stopped by their process groups in a `finally` (never a machine-wide `ray stop`)."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("ray")
+
+from tests.test_distributed import CFG, ROOT, TINY  # noqa: E402
+
+pytestmark = pytest.mark.cluster
+
+RAY = shutil.which("ray") or str(Path(sys.executable).with_name("ray"))
+ENV = {**os.environ, "RAY_AUTH_MODE": "disabled", "RAY_USAGE_STATS_ENABLED": "0", "PYTHONPATH": str(ROOT)}
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _start(args: list[str], log: Path) -> subprocess.Popen:
+    return subprocess.Popen([RAY, "start", *args, "--num-cpus=1", "--node-ip-address=127.0.0.1",
+                             "--disable-usage-stats", "--block"], stdout=log.open("w"), stderr=subprocess.STDOUT,
+                            env=ENV, start_new_session=True)
+
+
+def _wait_up(proc: subprocess.Popen, log: Path, timeout: float = 40.0) -> None:
+    deadline = time.monotonic() + timeout
+    while "Ray runtime started" not in log.read_text():
+        assert proc.poll() is None, f"ray start exited:\n{log.read_text()[-3000:]}"
+        assert time.monotonic() < deadline, f"ray start timed out:\n{log.read_text()[-3000:]}"
+        time.sleep(0.2)
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    """SIGKILL the node's process group (ray start, its GCS/raylet and their workers)."""
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+    proc.wait(timeout=10)
+
+
+def test_two_node_loopback_cluster_trains_through_address(tmp_path):
+    if not Path(RAY).exists():
+        pytest.skip("no `ray` command")
+    port = _free_port()
+    nodes: list[subprocess.Popen] = []
+    try:
+        nodes.append(_start(["--head", f"--port={port}", "--include-dashboard=false"], tmp_path / "head.log"))
+        _wait_up(nodes[0], tmp_path / "head.log")
+        nodes.append(_start([f"--address=127.0.0.1:{port}"], tmp_path / "node2.log"))
+        _wait_up(nodes[1], tmp_path / "node2.log")
+        run = tmp_path / "run"
+        sets = sum((["--set", s] for s in ["trials=6", *TINY]), [])
+        out = subprocess.run([sys.executable, "-m", "trainers.distributed", "train", CFG, "--run-dir", str(run),
+                              "--address", f"127.0.0.1:{port}", "--workers", "2", "--batch", "3", *sets],
+                             cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=90)
+        assert out.returncode == 0, out.stderr[-3000:]
+        assert "(ray, 2 workers" in out.stderr
+        trials = [json.loads(line)["trial"] for line in (run / "metrics.jsonl").read_text().splitlines()]
+        assert trials == list(range(6))
+        assert (run / "tables.mas").is_file()
+    finally:
+        for proc in reversed(nodes):
+            _stop(proc)
