@@ -11,6 +11,7 @@ import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -55,13 +56,26 @@ def _stop(proc: subprocess.Popen) -> None:
     proc.wait(timeout=10)
 
 
+def _forget_cluster(port: int) -> None:
+    """SIGKILLed nodes leave Ray's "current cluster" file behind, and a later plain ``ray.init()`` would
+    try to join the dead cluster: remove it when it names ours."""
+    marker = Path(tempfile.gettempdir()) / "ray" / "ray_current_cluster"
+    try:
+        if marker.read_text().strip().endswith(f":{port}"):
+            marker.unlink()
+    except OSError:
+        pass
+
+
 def test_two_node_loopback_cluster_trains_through_address(tmp_path):
     if not Path(RAY).exists():
         pytest.skip("no `ray` command")
     port = _free_port()
+    temp = tempfile.mkdtemp(prefix="mray")  # short: Ray's socket paths live under it
     nodes: list[subprocess.Popen] = []
     try:
-        nodes.append(_start(["--head", f"--port={port}", "--include-dashboard=false"], tmp_path / "head.log"))
+        nodes.append(_start(["--head", f"--port={port}", "--include-dashboard=false", f"--temp-dir={temp}"],
+                            tmp_path / "head.log"))
         _wait_up(nodes[0], tmp_path / "head.log")
         nodes.append(_start([f"--address=127.0.0.1:{port}"], tmp_path / "node2.log"))
         _wait_up(nodes[1], tmp_path / "node2.log")
@@ -78,3 +92,5 @@ def test_two_node_loopback_cluster_trains_through_address(tmp_path):
     finally:
         for proc in reversed(nodes):
             _stop(proc)
+        _forget_cluster(port)
+        shutil.rmtree(temp, ignore_errors=True)
