@@ -67,6 +67,28 @@ def test_reconstructed_features_do_not_need_the_receivers_heading():
         np.testing.assert_allclose(receive_features(est, L), receive_features(obs[receiver], L), atol=2e-4)
 
 
+def test_fast_estimate_equals_the_reconstructed_view():
+    """Scene.seen_from (what the gate uses) gives the receive features of reconstruct_view, far objects included."""
+    from mas.estimation import Scene
+
+    env = parallel_env()
+    L = ObsLayout(env.observation_names("offense_0"))
+    rng = np.random.default_rng(0)
+    checked = 0
+    for ep in range(6):
+        obs, infos = env.reset(seed=100 + ep)
+        while env.agents and checked < 60:
+            p = next(a for a in env.agents if infos[a]["passer"])
+            sc = Scene(obs[p], L)
+            for i in range(4):
+                np.testing.assert_allclose(receive_features(sc.seen_from(i), L),
+                                           receive_features(reconstruct_view(obs[p], i, L), L), atol=1e-6)
+                checked += 1
+            obs, _, _, _, infos = env.step({a: (int(rng.integers(5)) if a == p else 0) for a in env.agents})
+    env.close()
+    assert checked >= 40
+
+
 def test_features_are_geometry():
     obs, infos, passer, L = _obs(_scene(face_ball=True))
     o = obs[passer]

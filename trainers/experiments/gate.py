@@ -77,8 +77,7 @@ from tqdm import tqdm
 
 import mas
 from mas.circulation import circulate
-from mas.estimation import (FeatureBins, ObsLayout, pass_features, receive_features, reconstruct_view,
-                            shot_features)
+from mas.estimation import FeatureBins, ObsLayout, Scene, pass_features, receive_features, shot_features
 from mas.gate import Binarizer, Gate
 from trainers.config import AlgoConfig, ExperimentConfig
 from trainers.games import make_env
@@ -149,11 +148,12 @@ class Behaviours:
 
     def values(self, obs, estimators: bool = True) -> list[float]:
         L, V = self.layout, self.V
-        out = [V["pass"][self.pass_bins(pass_features(obs, i, L))] for i in range(4)]
-        out.append(V["shoot"][self.shot_bins(shot_features(obs, L))])
-        if estimators:
+        sc = Scene(obs, L)
+        out = [V["pass"][self.pass_bins(pass_features(sc, i, L))] for i in range(4)]
+        out.append(V["shoot"][self.shot_bins(shot_features(sc, L))])
+        if estimators:  # receiver i's reconstructed view (Scene.seen_from == reconstruct_view for these features)
             for i in range(4):
-                out.append(V["receive"][self.recv_bins(receive_features(reconstruct_view(obs, i, L), L))])
+                out.append(V["receive"][self.recv_bins(receive_features(sc.seen_from(i), L))])
         return out
 
 

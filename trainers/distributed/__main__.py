@@ -1,3 +1,0 @@
-from trainers.distributed.cli import main
-
-main()
