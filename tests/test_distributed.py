@@ -18,7 +18,7 @@ import mas
 from trainers.config import load_config
 from trainers.distributed import Options, checkpoint as ckpt
 from trainers.distributed import run as run_distributed
-from trainers.distributed.cli import main as dmain
+from trainers.cli import main as dmain
 from trainers.distributed.program import apply_trial
 from trainers.distributed.workers import Worker
 from trainers.registry import RunContext
@@ -89,7 +89,7 @@ def test_master_replay_reproduces_the_worker_tables():
 
 
 def _cli(*args: str) -> list[str]:
-    return [sys.executable, "-m", "trainers.distributed", "train", *args]
+    return [sys.executable, "-m", "trainers.cli", "train", *args]
 
 
 def test_sigkill_and_resume_is_identical_to_an_uninterrupted_run(tmp_path):
@@ -114,7 +114,7 @@ def test_sigkill_and_resume_is_identical_to_an_uninterrupted_run(tmp_path):
     assert not (killed / "tables.mas").exists()
     before = len(records(killed))
     assert before >= 15
-    dmain(["train", "--resume", str(killed), "--workers", "0", "--checkpoint-every", str(every)])
+    dmain(["train", "--resume", str(killed)])  # workers 0, checkpoint_every: the checkpoint's
 
     whole = tmp_path / "whole"
     dmain(["train", CFG, "--run-dir", str(whole), *common])

@@ -81,11 +81,11 @@ def test_two_node_loopback_cluster_trains_through_address(tmp_path):
         _wait_up(nodes[1], tmp_path / "node2.log")
         run = tmp_path / "run"
         sets = sum((["--set", s] for s in ["trials=6", *TINY]), [])
-        out = subprocess.run([sys.executable, "-m", "trainers.distributed", "train", CFG, "--run-dir", str(run),
+        out = subprocess.run([sys.executable, "-m", "trainers.cli", "train", CFG, "--run-dir", str(run),
                               "--address", f"127.0.0.1:{port}", "--workers", "2", "--batch", "3", *sets],
                              cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=90)
         assert out.returncode == 0, out.stderr[-3000:]
-        assert "(ray, 2 workers" in out.stderr
+        assert "ray, 2 workers" in out.stderr
         trials = [json.loads(line)["trial"] for line in (run / "metrics.jsonl").read_text().splitlines()]
         assert trials == list(range(6))
         assert (run / "tables.mas").is_file()

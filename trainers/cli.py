@@ -24,24 +24,36 @@ def _positive_int(text: str) -> int:
 
 
 def cmd_train(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
     from trainers import games, registry, run_dir
     from trainers.config import load_config
+    from trainers.distributed import cli as distributed
 
-    config = load_config(args.config, args.set)
-    entry = registry.get_algo(config.algo.name)
-    if entry.check is not None:
-        try:
-            entry.check(config)
-        except ValueError as err:
-            raise ConfigError(str(err)) from err
-    run_dir.check_run_dir(args.run_dir)
-    games.check_game(config.game, config.seed)
-
-    path = run_dir.make_run_dir(config, args.run_dir)
+    if args.resume is not None:  # continue a run folder from its newest checkpoint
+        config, path = distributed.resume_config(args), Path(args.resume)
+        entry = registry.get_algo(config.algo.name)
+    else:
+        if args.config is None:
+            raise ConfigError("train: CONFIG is required (or --resume RUN_DIR)")
+        config = load_config(args.config, args.set)
+        entry = registry.get_algo(config.algo.name)
+        if entry.check is not None:
+            try:
+                entry.check(config)
+            except ValueError as err:
+                raise ConfigError(str(err)) from err
+        run_dir.check_run_dir(args.run_dir)
+        games.check_game(config.game, config.seed)
+        path = run_dir.make_run_dir(config, args.run_dir)
     print(f"mas train: run folder {path}", file=sys.stderr)
     with run_dir.MetricsLogger(path, tensorboard=config.logging.tensorboard,
                                log_every=config.logging.log_every) as logger:
-        entry.run(config, registry.RunContext(path, logger, workers=args.workers, address=args.address))
+        ctx = registry.RunContext(path, logger, workers=args.workers, address=args.address)
+        if distributed.handles(config, args):  # modular with --workers / --address / --resume
+            distributed.run(config, ctx, args)
+        else:
+            entry.run(config, ctx)
         print(f"mas train: {logger.summary()} -> {path}", file=sys.stderr)
     return 0
 
@@ -99,12 +111,14 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("train", help="run an experiment config")
-    p.add_argument("config", metavar="CONFIG", help="experiment YAML, e.g. configs/pass3on1_random.yaml")
+    p.add_argument("config", metavar="CONFIG", nargs="?",
+                   help="experiment YAML, e.g. configs/pass3on1_random.yaml (omitted with --resume)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a config key (dotted path; value parsed as YAML); repeatable")
     p.add_argument("--run-dir", metavar="DIR", help="run folder (default: <logging.root>/<game>__<experiment>__<seed>__<time>)")
-    p.add_argument("--workers", type=_positive_int, metavar="N", help="Ray workers (algorithms that use Ray)")
-    p.add_argument("--address", metavar="ADDR", help="Ray cluster address to join (default: local ray.init())")
+    from trainers.distributed.cli import add_arguments as add_distributed
+
+    add_distributed(p)  # --workers --address --resume --batch --max-staleness --checkpoint-every --max-restarts
     p.set_defaults(handler=cmd_train)
 
     p = sub.add_parser("eval", help="evaluate a finished run (no learning); last stdout line: JSON rates")

@@ -79,7 +79,9 @@ class Options:
 def run(config, ctx, options: Options | None = None) -> dict[str, Any]:
     """Train ``config`` into ``ctx.run_dir`` (resuming from its newest checkpoint if it has one).
 
-    Returns a summary: ``{"mode", "workers", "trials", "restarts", "lag", "merge_s", "wall_s"}``.
+    Returns a summary: ``{"mode", "workers", "trials", "restarts", "lag", "merge_s", "wall_s"}`` (Ray runs
+    add ``apply_s`` (merge without export/put), ``load_s``/``play_s`` (summed over workers), ``batch``,
+    ``first_merge_s``/``first_batch`` (for steady-state rates)).
     """
     options = options or Options(workers=ctx.workers, address=ctx.address)
     run_dir = Path(ctx.run_dir)
@@ -223,6 +225,10 @@ def _run_ray(config, ctx, options: Options, state, start: int) -> dict[str, Any]
         cpus = int(ray.cluster_resources().get("CPU", 1))
         if n_workers is None:
             n_workers = max(cpus, 1)
+        deadline = time.monotonic() + (float(os.environ.get("MAS_WAIT_FOR_CPUS_S", "300")) if options.address else 0)
+        while n_workers > cpus and time.monotonic() < deadline:  # worker nodes may still be joining
+            time.sleep(2)
+            cpus = int(ray.cluster_resources().get("CPU", 1))
         if n_workers > cpus:
             raise ConfigError(f"--workers {n_workers}: the Ray cluster has only {cpus} CPUs")
         lag = options.lag(n_workers)
@@ -246,7 +252,8 @@ def _run_ray(config, ctx, options: Options, state, start: int) -> dict[str, Any]
         inflight: dict = {}                              # ObjectRef -> (batch, worker)
         done_results: dict[int, dict] = {}
         next_batch = merged = restarts = 0
-        merge_s = 0.0
+        merge_s = apply_s = load_s = play_s = 0.0
+        first_merge_s = None
         t0 = time.perf_counter()
         logger.scalar("perf/workers", n_workers, start)
 
@@ -287,6 +294,7 @@ def _run_ray(config, ctx, options: Options, state, start: int) -> dict[str, Any]
                             idle.append(w)
                         continue
                     suspect[w] = False
+                    load_s, play_s = load_s + out["load_s"], play_s + out["play_s"]
                     done_results[j] = out
                     idle.append(w)
                 while merged in done_results:  # merge strictly in trial order
@@ -294,6 +302,7 @@ def _run_ray(config, ctx, options: Options, state, start: int) -> dict[str, Any]
                     tm = time.perf_counter()
                     for _trial, _rec, transitions in out["results"]:
                         apply_trial(master, transitions)
+                    apply_s += time.perf_counter() - tm
                     merged += 1
                     versions[merged] = ray.put(master.export())
                     for v in [v for v in versions if v < merged - lag]:
@@ -308,6 +317,8 @@ def _run_ray(config, ctx, options: Options, state, start: int) -> dict[str, Any]
                     logger.scalar("perf/staleness", staleness, last)
                     logger.scalar("perf/workers", n_workers - sum(f > options.max_restarts for f in failures), last)
                     logger.scalar("perf/restarts", restarts, last)
+                    if first_merge_s is None:
+                        first_merge_s = time.perf_counter() - t0
                     bar.update(len(out["results"]))
                     _postfix(bar, logger, last + 1 - start, t0, workers=n_workers)
                     if _due(options, first, last + 1, config.trials):
@@ -316,7 +327,9 @@ def _run_ray(config, ctx, options: Options, state, start: int) -> dict[str, Any]
                         master.load(tables)
         _finish(run_dir, config, master.export())
         return {"mode": "ray", "workers": n_workers, "trials": config.trials - start, "restarts": restarts,
-                "lag": lag, "merge_s": merge_s, "wall_s": time.perf_counter() - t0}
+                "lag": lag, "batch": B, "merge_s": merge_s, "apply_s": apply_s, "load_s": load_s,
+                "play_s": play_s, "first_merge_s": first_merge_s, "first_batch": len(batches[0]) if batches else 0,
+                "wall_s": time.perf_counter() - t0}
     finally:
         for actor in actors:
             try:

@@ -1,0 +1,134 @@
+"""Scaling of distributed training (trainers.distributed) on this machine, and a projection to a cluster.
+
+Measures, in one run on the same config (the Fig. 7 multi-module 3-on-1 config, tensorboard off):
+- episodes/s of the in-process run (``--workers 0``: the single-process baseline) and of 1 and 2 Ray
+  workers (steady state: from the first merged batch to the end, so Ray and actor start-up are excluded);
+- Ray's per-call overhead (round trip of an empty actor method) and, per episode, the circulation
+  (worker table load + master export/``ray.put``) and the master's merge (trial-order replay);
+- a projection of parallel efficiency at 8..256 workers from those costs, with the model printed.
+
+Run: ``python benchmarks/scaling.py [--trials 96] [--batch 8]`` (or ``mas bench scaling -- ...``).
+Colleagues' jobs share the cores: the 1-minute load average before and after is printed; compare
+ratios only within one run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+CONFIG = ROOT / "configs" / "pass3on1_multi_schedule.yaml"
+
+
+def train(trials: int, options, seed: int = 0) -> dict:
+    from trainers.config import load_config
+    from trainers.distributed import run
+    from trainers.registry import RunContext
+    from trainers.run_dir import MetricsLogger, make_run_dir
+
+    config = load_config(CONFIG, [f"trials={trials}", f"seed={seed}", "logging.tensorboard=false"])
+    with tempfile.TemporaryDirectory() as tmp:
+        path = make_run_dir(config, Path(tmp) / "run")
+        with MetricsLogger(path, tensorboard=False) as logger:
+            t0 = time.perf_counter()
+            out = run(config, RunContext(path, logger), options)
+            out["total_s"] = time.perf_counter() - t0
+    return out
+
+
+def steady_eps(out: dict) -> float:
+    if out["mode"] == "in-process":
+        return out["trials"] / out["total_s"]
+    return (out["trials"] - out["first_batch"]) / max(out["wall_s"] - out["first_merge_s"], 1e-9)
+
+
+def call_overhead(n: int = 300) -> float:
+    import ray
+
+    from trainers.distributed.workers import remote_worker_class
+    from trainers.config import load_config
+
+    config = load_config(CONFIG)
+    actor = remote_worker_class(0).remote(config.model_dump(mode="json"))
+    ray.get(actor.ping.remote())
+    t0 = time.perf_counter()
+    for _ in range(n):  # sequential round trips on purpose: the latency of one call
+        ray.get(actor.ping.remote())
+    dt = (time.perf_counter() - t0) / n
+    ray.kill(actor)
+    return dt
+
+
+def efficiency(n: int, t_ep: float, c_call: float, t_load: float, t_merge: float, batch: int) -> float:
+    """Model: a worker spends batch*t_ep + c_call + t_load per batch; the driver merges serially at
+    t_merge per episode (replay + export/put amortized). Throughput X(N) = min(N*batch/(batch*t_ep +
+    c_call + t_load), 1/t_merge); efficiency = X(N) / (N / t_ep)."""
+    worker_rate = n * batch / (batch * t_ep + c_call + t_load)
+    return min(worker_rate, 1.0 / t_merge) / (n / t_ep)
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--trials", type=int, default=96)
+    ap.add_argument("--batch", type=int, default=8)
+    ap.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
+    args = ap.parse_args(argv)
+
+    import ray
+
+    from trainers.distributed import Options
+    from trainers.distributed.learner import runtime_env
+
+    load_before = os.getloadavg()[0]
+    base = train(args.trials, Options(workers=0, checkpoint_every=0))
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, runtime_env=runtime_env())
+    try:
+        r1 = train(args.trials, Options(workers=1, batch=args.batch, checkpoint_every=0))
+        r2 = train(args.trials, Options(workers=2, batch=args.batch, checkpoint_every=0))
+        c_call = call_overhead()
+    finally:
+        ray.shutdown()
+    load_after = os.getloadavg()[0]
+
+    eps = {"in_process": steady_eps(base), "ray_1": steady_eps(r1), "ray_2": steady_eps(r2)}
+    n_ep = r2["trials"]
+    t_ep = r2["play_s"] / n_ep                       # worker time per episode (env + local learning)
+    n_batches = -(-n_ep // args.batch)
+    t_load = r2["load_s"] / n_batches                # table load on a worker, per batch
+    t_apply = r2["apply_s"] / n_ep                   # master replay, per episode
+    t_circ_master = (r2["merge_s"] - r2["apply_s"]) / n_ep   # master export + ray.put, per episode
+    t_merge = r2["merge_s"] / n_ep
+    circulation = (t_load / args.batch + t_circ_master) / t_ep
+    out = {
+        "load_avg_1min": [round(load_before, 2), round(load_after, 2)], "trials": args.trials,
+        "batch": args.batch, "episodes_per_s": {k: round(v, 2) for k, v in eps.items()},
+        "speedup_2_vs_in_process": round(eps["ray_2"] / eps["in_process"], 3),
+        "speedup_1_vs_in_process": round(eps["ray_1"] / eps["in_process"], 3),
+        "episode_ms": round(1000 * t_ep, 2), "call_overhead_ms": round(1000 * c_call, 3),
+        "call_overhead_per_episode_pct": round(100 * c_call / args.batch / t_ep, 3),
+        "table_load_ms_per_batch": round(1000 * t_load, 2),
+        "master_export_put_ms_per_episode": round(1000 * t_circ_master, 3),
+        "circulation_pct_of_episode": round(100 * circulation, 2),
+        "master_replay_ms_per_episode": round(1000 * t_apply, 3),
+        "merge_ms_per_episode": round(1000 * t_merge, 3),
+        "merge_pct_of_episode": round(100 * t_merge / t_ep, 2),
+        "projection": {n: round(efficiency(n, t_ep, c_call, t_load, t_merge, args.batch), 3)
+                       for n in (8, 16, 32, 64, 128, 256)},
+        "projection_model": efficiency.__doc__.replace("\n    ", " "),
+    }
+    print(json.dumps(out, indent=2))
+    if args.json:
+        Path(args.json).write_text(json.dumps(out, indent=2))
+    return out
+
+
+if __name__ == "__main__":
+    main()
