@@ -26,7 +26,7 @@ from tests.test_distributed import CFG, TINY, records, same  # noqa: E402
 
 @pytest.fixture(scope="module", autouse=True)
 def local_ray():
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, runtime_env=runtime_env())
+    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False, runtime_env=runtime_env())
     yield
     ray.shutdown()
 
@@ -116,3 +116,20 @@ def test_killed_worker_is_restarted_and_its_trials_rerun_once(tmp_path):
     train(tmp_path / "calm", trials, options)
     assert got == records(tmp_path / "calm")
     assert same(mas.load(tmp_path / "killed" / "tables.mas"), mas.load(tmp_path / "calm" / "tables.mas"))
+
+
+def test_ray_run_resumed_from_a_checkpoint_logs_every_trial_once(tmp_path):
+    """A Ray run cut back to an earlier checkpoint (as after a crash) and resumed with --resume: the
+    records after the checkpoint are dropped and re-made, so every trial appears exactly once."""
+    from trainers.cli import main
+    from trainers.distributed import checkpoint as ckpt
+
+    run = tmp_path / "run"
+    summary, _ = train(run, 18, Options(workers=2, batch=3, checkpoint_every=6))
+    assert [p.name for p in ckpt.list_checkpoints(run)] == ["ckpt-000000012.mas", "ckpt-000000018.mas"]
+    ckpt.list_checkpoints(run)[-1].unlink()      # the run "died" after trial 17 was logged, before its checkpoint
+    (run / "tables.mas").unlink()
+    main(["train", "--resume", str(run)])        # workers, batch, ... from the checkpoint
+    got = records(run)
+    assert [r["trial"] for r in got] == list(range(18))
+    assert (run / "tables.mas").is_file()
