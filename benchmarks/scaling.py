@@ -89,7 +89,7 @@ def main(argv=None) -> dict:
 
     load_before = os.getloadavg()[0]
     base = train(args.trials, Options(workers=0, checkpoint_every=0))
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, runtime_env=runtime_env())
+    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False, runtime_env=runtime_env())
     try:
         r1 = train(args.trials, Options(workers=1, batch=args.batch, checkpoint_every=0))
         r2 = train(args.trials, Options(workers=2, batch=args.batch, checkpoint_every=0))

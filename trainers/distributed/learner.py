@@ -198,7 +198,9 @@ def _init_ray(options: Options) -> bool:
         ray.init(address=options.address, runtime_env=runtime_env(), log_to_driver=False)
     else:
         cpus = max(os.cpu_count() or 1, options.workers or 0)
-        ray.init(num_cpus=cpus, runtime_env=runtime_env(), include_dashboard=False, log_to_driver=False)
+        # address="local": always a fresh embedded Ray, never a stray cluster found on this machine.
+        ray.init(address="local", num_cpus=cpus, runtime_env=runtime_env(), include_dashboard=False,
+                 log_to_driver=False)
     return True
 
 
