@@ -56,8 +56,8 @@ them are held once in memory.
 Logged per trial: outcome, passes, frames, steps, ``actions`` (per behaviour, the trial's count),
 epsilon; TensorBoard also ``train/{success,failure,draw}_rate`` over the last 100 trials,
 ``train/action_freq/<behaviour>`` (share of the last 100 trials' decisions), and every
-``algo.image_every`` trials a top view of that episode (``train/episode``: the decisions' frames
-tiled, as the paper's Fig. 14). ``tables.mas`` (the team gate) is written at the end.
+``algo.image_every`` trials a top view of that episode (``train/episode``: 12 frames spread over
+the episode, tiled 4 across, as the paper's Fig. 14). ``tables.mas`` (the team gate) is written at the end.
 """
 
 from __future__ import annotations
@@ -303,8 +303,16 @@ def play(env, team: GateTeam, seed: int, rng, epsilon: float, learn: bool, frame
     obs, infos = env.reset(seed=seed)
     env_s = clock() - t0
     learn_s = 0.0
-    if frames_out is not None:
+    if frames_out is not None:  # a top view every 10 physics frames (World.on_frame; the world is new after reset)
         frames_out.append(env.render())
+        tick = [0]
+
+        def hook():
+            tick[0] += 1
+            if tick[0] % 10 == 0:
+                frames_out.append(env.render())
+
+        env.world.on_frame = hook
     decisions, counts, frames = [], [0] * len(ACTIONS), 0
     info = {}
     while env.agents:
@@ -321,8 +329,9 @@ def play(env, team: GateTeam, seed: int, rng, epsilon: float, learn: bool, frame
         counts[a] += 1
         frames += info["frames"]
         decisions.append((p, s, a, float(rewards[p]), info["frames"] * dt, "outcome" in info))
-        if frames_out is not None:
-            frames_out.append(env.render())
+    if frames_out is not None:
+        frames_out.append(env.render())
+        env.world.on_frame = None
     if learn:
         t0 = clock()
         team.learn_episode(decisions)
@@ -369,7 +378,8 @@ def build(config: ExperimentConfig, log=None, render: bool = False):
 def run(config: ExperimentConfig, ctx: RunContext) -> None:
     algo = config.algo
     log = lambda m: print(m, file=sys.stderr)  # noqa: E731
-    env, team, snap, path, trained = build(config, log=log, render=algo.image_every > 0)
+    images = algo.image_every > 0 and (hasattr(ctx.logger, "image") or getattr(ctx.logger, "_writer", None) is not None)
+    env, team, snap, path, trained = build(config, log=log, render=images)
     log(f"gate: modules {'pretrained into' if trained else 'loaded from'} {path}")
     mas.save(snap, ctx.run_dir / MODULES)
     recent: deque[str] = deque(maxlen=algo.window)
@@ -379,7 +389,7 @@ def run(config: ExperimentConfig, ctx: RunContext) -> None:
             for k in range(config.trials):
                 start = time.perf_counter()
                 rng = np.random.default_rng((config.seed, k, GATE_STREAM))
-                shots = [] if algo.image_every and k % algo.image_every == 0 else None
+                shots = [] if images and k % algo.image_every == 0 else None
                 rec = play(env, team, config.seed + k, rng, algo.epsilon, learn=True, frames_out=shots)
                 rec = {"trial": k, **rec, "epsilon": algo.epsilon, "wall_s": time.perf_counter() - start}
                 ctx.logger.write(rec)
