@@ -3,6 +3,16 @@
 #   passer_0:      0 turn left around the ball, 1 turn right around the ball, 2 approach and kick
 #   interceptor_0: 0 block the pass way to the left receiver, 1 to the right one
 # Then: mas reproduce table1 (or mas eval RUN --restrict passer_0=0 --restrict interceptor_0=0,1 ...).
+#
+# Learner choices (both agents): reward +1 / -1 (zero-sum, the game's default); exploration 0.2
+# decaying with the acting module's experience to 0.05; gamma 0.7 per simulated second.
+# Module assignment: window 20 transitions (one macro decision = 1/3 s); a transition is
+# unexplained when the selected module's geometric-mean predictive likelihood over the window,
+# novel (s, a) included (min_visits 0), is < 0.05 (macro transitions are far more predictable
+# than primitive ones, hence the higher threshold than in the Fig. 7 configs); 15 in a row assign
+# the second module, allowed once the first has learned 3000 transitions (~350 trials); the new
+# module stays selected for 1000 transitions (~120 trials). With these, both agents assigned their
+# second module after ~430-450 trials and used both in the last 500 trials (seed 0).
 experiment: duel1v1
 seed: 0
 trials: 1500
@@ -18,10 +28,12 @@ algo:
     # interceptor, the angles between the ball and the two receivers (omni camera); coarse bins.
     passer_0:
       max_modules: 2
-      window: 10
-      spawn_threshold: 0.1
-      patience: 10
-      min_experience: 500
+      window: 20
+      spawn_threshold: 0.05
+      patience: 15
+      min_experience: 3000
+      min_visits: 0
+      spawn_lock: 1000
       gamma: 0.7                # per simulated second
       q_init: 0.0
       epsilon: 0.2
@@ -36,10 +48,12 @@ algo:
     # the passer, the angles between the ball and the two receivers (omni camera).
     interceptor_0:
       max_modules: 2
-      window: 10
-      spawn_threshold: 0.1
-      patience: 10
-      min_experience: 500
+      window: 20
+      spawn_threshold: 0.05
+      patience: 15
+      min_experience: 3000
+      min_visits: 0
+      spawn_lock: 1000
       gamma: 0.7
       q_init: 0.0
       epsilon: 0.2

@@ -13,9 +13,18 @@
 #   (0.02 + 0.28 * 3000 / (3000 + n)); a newly assigned module explores afresh.
 # - gamma 0.7 per simulated second (semi-Markov discount), q_init 0 (optimism explored too
 #   slowly with 27 actions).
-# - module assignment: a new module once the best one explains the window poorly
-#   (geometric-mean likelihood < 0.1) for 5 transitions in a row, and only after every module
-#   has learned 1500 transitions (about 60 trials): early models predict badly anyway.
+# - gate and module assignment (chosen from the window fits of a mature module, seed 0):
+#   window 5 transitions (about a fifth of a trial: the gate must switch within a trial in
+#   stage 3; with 20 the previous trial's transitions kept the wrong module selected, it learned
+#   the other side too and took over both). A transition is unexplained when the selected
+#   module's geometric-mean predictive likelihood over the window is < 0.002, novel (s, a)
+#   included (min_visits 0: with the interceptor's side visible in the state, a new side shows
+#   up mostly as novel states); 10 unexplained in a row assign a new module (a mature stage-1
+#   module's longest run was 6, at the onset of stage 2 12); only once every module has learned
+#   4000 transitions (~150 trials: before that novelty is everywhere); the new module stays
+#   selected for 1500 transitions (~60 trials) so that it can compete with the old one.
+# - at most 2 modules: with 4 (and window 20), a third module was assigned at the onset of
+#   stage 3.
 experiment: multi_noschedule
 seed: 0
 trials: 750
@@ -29,11 +38,13 @@ algo:
   name: modular
   learners:
     passer_0:
-      max_modules: 4            # modules are assigned automatically, up to this many
-      window: 10
-      spawn_threshold: 0.1
-      patience: 5
-      min_experience: 1500
+      max_modules: 2            # modules are assigned automatically, up to this many
+      window: 5
+      spawn_threshold: 0.002
+      patience: 10
+      min_experience: 4000
+      min_visits: 0
+      spawn_lock: 1500
       gamma: 0.7                # per simulated second
       q_init: 0.0
       epsilon: 0.3

@@ -56,6 +56,7 @@ def test_eval_is_deterministic_and_does_not_learn(duel_run):
 
 def test_restriction_is_honoured(duel_run):
     n = evaluate_run(duel_run, trials=1)["n_modules"]
+    assert n == {"passer_0": 2, "interceptor_0": 2}  # FAST lets both assign their second module
     for agent in ("passer_0", "interceptor_0"):
         for k in range(n[agent]):
             res = evaluate_run(duel_run, trials=10, restrict={agent: [k]})

@@ -65,7 +65,7 @@ def test_shipped_configs_validate(name):
     check(config)
     if name.startswith("pass3on1"):
         assert config.trials >= 750 and config.game.options["passer_actions"] == "primitive"
-        assert config.algo.learners["passer_0"].max_modules == (1 if "mono" in name else 4)
+        assert config.algo.learners["passer_0"].max_modules == (1 if "mono" in name else 2)
         assert config.game.options["interceptor"] == ("schedule" if "_schedule" in name else "random")
     else:
         assert config.trials == 1500 and config.game.options["interceptor"] == "learning"

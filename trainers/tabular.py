@@ -55,6 +55,8 @@ class LearnerConfig(StrictModel):
     patience: int = Field(10, ge=1, description="Unexplained transitions in a row before a new module.")
     min_experience: float = Field(100.0, ge=0, description="Transitions every module must have learned "
                                   "before a new one may be assigned.")
+    spawn_lock: Optional[int] = Field(None, ge=0, description="Transitions a newly assigned module stays "
+                                      "selected before it must compete in the gate (default: window).")
     min_visits: float = Field(2.0, ge=0, description="Visits of (s, a) before its prediction counts in the fit.")
     gamma: float = Field(0.5, gt=0, le=1, description="Discount per simulated second (semi-Markov: "
                          "gamma ** duration).")
@@ -80,7 +82,8 @@ class LearnerConfig(StrictModel):
     def agent_kwargs(self) -> dict[str, Any]:
         return dict(max_modules=self.max_modules, window=self.window, selection=self.selection,
                     temperature=self.temperature, spawn_threshold=self.spawn_threshold, patience=self.patience,
-                    min_experience=self.min_experience, min_visits=self.min_visits, gamma=self.gamma,
+                    min_experience=self.min_experience, min_visits=self.min_visits, spawn_lock=self.spawn_lock,
+                    gamma=self.gamma,
                     prior=self.prior, q_init=self.q_init, n_backups=self.n_backups)
 
 
