@@ -7,7 +7,8 @@ Measures, in one run on the same config (the Fig. 7 multi-module 3-on-1 config, 
   (worker table load + master export/``ray.put``) and the master's merge (trial-order replay);
 - a projection of parallel efficiency at 8..256 workers from those costs, with the model printed.
 
-Run: ``python benchmarks/scaling.py [--trials 96] [--batch 8]`` (or ``mas bench scaling -- ...``).
+Run: ``python benchmarks/scaling.py [--trials 96] [--batch 16] [--rounds 3]`` (or ``mas bench scaling ...``).
+The three modes run in interleaved rounds and the best round of each counts (by frames/s).
 Colleagues' jobs share the cores: the 1-minute load average before and after is printed; compare
 ratios only within one run.
 """
@@ -41,6 +42,7 @@ def train(trials: int, options, seed: int = 0) -> dict:
             t0 = time.perf_counter()
             out = run(config, RunContext(path, logger), options)
             out["total_s"] = time.perf_counter() - t0
+        out["frames"] = [json.loads(line)["frames"] for line in (path / "metrics.jsonl").read_text().splitlines()]
     return out
 
 
@@ -48,6 +50,15 @@ def steady_eps(out: dict) -> float:
     if out["mode"] == "in-process":
         return out["trials"] / out["total_s"]
     return (out["trials"] - out["first_batch"]) / max(out["wall_s"] - out["first_merge_s"], 1e-9)
+
+
+def steady_fps(out: dict) -> float:
+    """Physics frames per second: episodes differ in length (a success ends early, a draw runs to the
+    time limit) and the in-process run draws its action noise from another stream than the Ray runs,
+    so frames/s is the compute-fair rate; episodes/s is what the issue asks for."""
+    if out["mode"] == "in-process":
+        return sum(out["frames"]) / out["total_s"]
+    return sum(out["frames"][out["first_batch"]:]) / max(out["wall_s"] - out["first_merge_s"], 1e-9)
 
 
 def call_overhead(n: int = 300) -> float:
@@ -77,8 +88,9 @@ def efficiency(n: int, t_ep: float, c_call: float, t_load: float, t_merge: float
 
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--trials", type=int, default=96)
-    ap.add_argument("--batch", type=int, default=8)
+    ap.add_argument("--trials", type=int, default=96, help="trials per run")
+    ap.add_argument("--batch", type=int, default=16)
+    ap.add_argument("--rounds", type=int, default=3, help="interleaved rounds; the best of each mode counts")
     ap.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
     args = ap.parse_args(argv)
 
@@ -88,17 +100,21 @@ def main(argv=None) -> dict:
     from trainers.distributed.learner import runtime_env
 
     load_before = os.getloadavg()[0]
-    base = train(args.trials, Options(workers=0, checkpoint_every=0))
+    runs: dict[str, list[dict]] = {"in_process": [], "ray_1": [], "ray_2": []}
     ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False, runtime_env=runtime_env())
     try:
-        r1 = train(args.trials, Options(workers=1, batch=args.batch, checkpoint_every=0))
-        r2 = train(args.trials, Options(workers=2, batch=args.batch, checkpoint_every=0))
+        for _ in range(args.rounds):  # interleaved rounds, best of each: other jobs' load comes and goes
+            runs["in_process"].append(train(args.trials, Options(workers=0, checkpoint_every=0)))
+            runs["ray_1"].append(train(args.trials, Options(workers=1, batch=args.batch, checkpoint_every=0)))
+            runs["ray_2"].append(train(args.trials, Options(workers=2, batch=args.batch, checkpoint_every=0)))
         c_call = call_overhead()
     finally:
         ray.shutdown()
     load_after = os.getloadavg()[0]
+    base, r1, r2 = (max(runs[k], key=steady_fps) for k in ("in_process", "ray_1", "ray_2"))
 
     eps = {"in_process": steady_eps(base), "ray_1": steady_eps(r1), "ray_2": steady_eps(r2)}
+    fps = {"in_process": steady_fps(base), "ray_1": steady_fps(r1), "ray_2": steady_fps(r2)}
     n_ep = r2["trials"]
     t_ep = r2["play_s"] / n_ep                       # worker time per episode (env + local learning)
     n_batches = -(-n_ep // args.batch)
@@ -109,9 +125,13 @@ def main(argv=None) -> dict:
     circulation = (t_load / args.batch + t_circ_master) / t_ep
     out = {
         "load_avg_1min": [round(load_before, 2), round(load_after, 2)], "trials": args.trials,
+        "rounds": args.rounds,
         "batch": args.batch, "episodes_per_s": {k: round(v, 2) for k, v in eps.items()},
         "speedup_2_vs_in_process": round(eps["ray_2"] / eps["in_process"], 3),
         "speedup_1_vs_in_process": round(eps["ray_1"] / eps["in_process"], 3),
+        "frames_per_s": {k: round(v, 1) for k, v in fps.items()},
+        "frames_speedup_2_vs_in_process": round(fps["ray_2"] / fps["in_process"], 3),
+        "frames_speedup_1_vs_in_process": round(fps["ray_1"] / fps["in_process"], 3),
         "episode_ms": round(1000 * t_ep, 2), "call_overhead_ms": round(1000 * c_call, 3),
         "call_overhead_per_episode_pct": round(100 * c_call / args.batch / t_ep, 3),
         "table_load_ms_per_batch": round(1000 * t_load, 2),
