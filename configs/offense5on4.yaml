@@ -16,7 +16,7 @@ algo:
   estimators: true        # false: configs/offense5on4_no_estimators.yaml (Fig. 15)
   epsilon: 0.2            # 80 % greedy / 20 % random
   alpha: 0.1              # gate learning rate
-  gamma: 0.95             # gate discount per simulated second (semi-Markov: gamma ** (frames * dt))
+  gamma: 0.99             # gate discount per simulated second (semi-Markov: gamma ** (frames * dt))
   q_init: 0.0
   thresholds:             # bit = value >= threshold
     pass_value: 0.7       # V_pass: estimated probability that the receiver traps the pass (median ~0.83)

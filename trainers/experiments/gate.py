@@ -124,7 +124,7 @@ class GateAlgoConfig(AlgoConfig):
                              "(512 states) or not (32).")
     epsilon: float = Field(0.2, ge=0.0, le=1.0, description="Random-action rate while learning.")
     alpha: float = Field(0.1, gt=0.0, le=1.0, description="Gate learning rate.")
-    gamma: float = Field(0.95, ge=0.0, le=1.0, description="Gate discount per second (semi-Markov).")
+    gamma: float = Field(0.99, ge=0.0, le=1.0, description="Gate discount per second (semi-Markov).")
     q_init: float = Field(0.0, description="Initial gate Q.")
     thresholds: Thresholds = Field(default_factory=Thresholds)
     pretrain: PretrainConfig = Field(default_factory=PretrainConfig)
