@@ -115,10 +115,13 @@ class World:
         space.add(ball, ball_shape)
         self._ball = ball
         self._add_walls(space)
-        space.on_collision(_ROBOT, _BALL, begin=self._on_touch)
+        # Each space's callbacks get that space's own shape -> robot map as `data`: an old space
+        # freed after a reset still reports separations, and must not look into the new map.
+        space.on_collision(_ROBOT, _BALL, begin=self._on_touch, data=self._shape_robot)
         # begin/separate fire only when the overlap starts or ends (pre_solve would call into Python
         # every substep while a robot holds the ball).
-        space.on_collision(_KICK, _BALL, begin=self._on_region_enter, separate=self._on_region_leave)
+        space.on_collision(_KICK, _BALL, begin=self._on_region_enter, separate=self._on_region_leave,
+                           data=self._shape_robot)
         self.space = space
         self._cp_space = space._space
         self._check_body_order()
@@ -159,24 +162,25 @@ class World:
         self._cmd_buf.set_float_buf(self._cmd)
 
     # ------------------------------------------------------------------------- collision events
-    def _on_touch(self, arbiter: pymunk.Arbiter, space, data) -> None:
-        robot_shape = arbiter.shapes[0] if arbiter.shapes[0].collision_type == _ROBOT else arbiter.shapes[1]
-        i = self._shape_robot[robot_shape]
+    def _on_touch(self, arbiter: pymunk.Arbiter, space, shape_robot: dict) -> None:
+        a, b = arbiter.shapes
+        i = shape_robot[a if a.collision_type == _ROBOT else b]
         self.touched.add(i)
         self.last_touch = i
 
-    def _region_robot(self, arbiter: pymunk.Arbiter) -> int:
+    @staticmethod
+    def _region_robot(arbiter: pymunk.Arbiter, shape_robot: dict) -> int:
         a, b = arbiter.shapes
-        return self._shape_robot[a if a.collision_type == _KICK else b]
+        return shape_robot[a if a.collision_type == _KICK else b]
 
-    def _on_region_enter(self, arbiter: pymunk.Arbiter, space, data) -> None:
-        i = self._region_robot(arbiter)
+    def _on_region_enter(self, arbiter: pymunk.Arbiter, space, shape_robot: dict) -> None:
+        i = self._region_robot(arbiter, shape_robot)
         self._overlap.add(i)
         self.in_region.add(i)  # counts for this frame even if the ball leaves again within it
 
-    def _on_region_leave(self, arbiter: pymunk.Arbiter, space, data) -> None:
-        if space is self.space:  # an old space being freed after a reset also reports separations
-            self._overlap.discard(self._region_robot(arbiter))
+    def _on_region_leave(self, arbiter: pymunk.Arbiter, space, shape_robot: dict) -> None:
+        if shape_robot is self._shape_robot:  # not a separation reported by a freed old space
+            self._overlap.discard(self._region_robot(arbiter, shape_robot))
 
     # ------------------------------------------------------------------------------- simulation
     def _read_state(self) -> None:

@@ -99,3 +99,22 @@ def test_reset_rebuilds_the_space_deterministically():
             w.step([[1.0, 0.0, 0.3], [1.0, 0.1, -0.2]], [BALL_KICK, BALL_FREE])
         runs.append(w.state_vector().copy())
     np.testing.assert_array_equal(runs[0], runs[1])
+
+
+def test_reset_while_the_ball_is_in_a_kick_region_reports_no_callback_errors(monkeypatch):
+    import gc
+    import sys
+
+    errors = []
+    monkeypatch.setattr(sys, "unraisablehook", lambda info: errors.append(info))
+    w = World(2)
+    for k in range(5):
+        w.reset(np.array([[0.0, 0.0, 0.0], [2.0, 0.0, math.pi]]), (0.40, 0.0))
+        for _ in range(5):
+            w.step([[0.0, 0.0, 0.0]] * 2, [BALL_HOLD, BALL_FREE])
+        assert 0 in w.in_region
+        gc.collect()
+    w.reset(np.array([[0.0, 0.0, 0.0], [2.0, 0.0, math.pi]]), (-3.0, 0.0))
+    gc.collect()
+    w.step([[0.0, 0.0, 0.0]] * 2, [BALL_HOLD, BALL_FREE])
+    assert errors == [] and w.in_region == set()
