@@ -42,7 +42,12 @@ pretrain section, the game options and the feature bins; a present file is loade
 Each run folder gets a copy, ``modules.mas``.
 
 Other's state value estimation: for each receiver i the passer reconstructs receiver i's view from
-its own observation (``mas.estimation.reconstruct_view``) and evaluates its own receive module on it.
+its own observation (``mas.estimation.reconstruct_view``; the gate computes it as
+``Scene.seen_from(i)``, the same estimate without the rotation, tested equal for these features) and
+evaluates its own receive module on it.
+
+Thresholds (defaults, configurable): V_pass >= 0.7 (reception probability; the median pass is 0.83),
+V_shoot >= 0.2 and V_receive >= 0.1 (about the 75th percentile of each over random-play decisions).
 
 Top layer: ``mas.gate.Gate`` (SMDP Q-learning, tau = frames·dt s) over the binarized values
 (``mas.gate.Binarizer``; thresholds ``algo.thresholds``): 512 states with the estimators, 32 without;
