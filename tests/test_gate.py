@@ -221,12 +221,12 @@ def test_configs_have_1500_trials_and_the_right_gate_sizes():
         assert config.algo.epsilon == 0.2
 
 def test_reproduce_fig15_writes_results_tables_and_plots(short_run):
-    from trainers.reproduce import fig13
+    from trainers.reproduce import reproduce
 
     tmp, sets = short_run
     out = tmp / "fig15"
-    res = fig13.run(out, seeds=1, workers=1, overrides=[s for s in sets if "image_every" not in s]
-                    + ["trials=20", "logging.tensorboard=false"], eval_trials=4, figure="fig15")
+    res = reproduce("fig15", out, seeds=1, workers=1, overrides=[s for s in sets if "image_every" not in s]
+                    + ["trials=20", "logging.tensorboard=false"], eval_trials=4)
     assert set(res["configs"]) == {"estimators", "no_estimators"}
     for name in ("results.json", "fig15.md", "fig15_rates.png", "fig15_passes.png"):
         assert (out / name).is_file(), name

@@ -131,7 +131,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(handler=cmd_eval)
 
     p = sub.add_parser("reproduce", help="reproduce one of the paper's figures or tables (fig7 | table1)")
-    p.add_argument("name", metavar="NAME", choices=["fig7", "table1"])
+    p.add_argument("name", metavar="NAME", choices=["fig7", "table1", "fig13", "fig15"])
     p.add_argument("--out", required=True, metavar="DIR")
     p.add_argument("--seeds", type=_positive_int, default=3, metavar="K", help="seeds per config (3)")
     p.add_argument("--workers", type=_positive_int, metavar="N", help="processes (default: os.cpu_count())")

@@ -104,6 +104,13 @@ class MetricsLogger:
         if self._writer is not None:
             self._writer.add_scalar(tag, float(value), step)
 
+    def image(self, tag: str, image, step: int) -> None:
+        """One TensorBoard image (uint8 H×W×3); ``tag`` must start with train/, eval/ or perf/."""
+        if not tag.startswith(TAG_PREFIXES):
+            raise ValueError(f"tag {tag!r} must start with one of {TAG_PREFIXES}")
+        if self._writer is not None:
+            self._writer.add_image(tag, image, step, dataformats="HWC")
+
     def recent_rate(self, outcome: str = "success") -> float:
         """Fraction of ``outcome`` over the last min(window, trials so far) trials."""
         return self._recent.count(outcome) / len(self._recent) if self._recent else 0.0

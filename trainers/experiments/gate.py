@@ -363,14 +363,6 @@ def episode_image(frames: list, max_frames: int = 12, columns: int = 4, scale: i
     return grid
 
 
-def _log_image(logger, tag: str, image: np.ndarray, step: int) -> None:
-    if hasattr(logger, "image"):
-        logger.image(tag, image, step)
-        return
-    writer = getattr(logger, "_writer", None)  # MetricsLogger has no image method yet
-    if writer is not None:
-        writer.add_image(tag, image, step, dataformats="HWC")
-
 
 def build(config: ExperimentConfig, log=None, render: bool = False):
     snap, path, trained = load_or_pretrain(config, log=log)
@@ -406,7 +398,7 @@ def run(config: ExperimentConfig, ctx: RunContext) -> None:
                 for n, c in zip(ACTIONS, tot):
                     ctx.logger.scalar(f"train/action_freq/{n}", c / max(1, tot.sum()), k)
                 if shots:
-                    _log_image(ctx.logger, "train/episode", episode_image(shots), k)
+                    ctx.logger.image("train/episode", episode_image(shots), k)
                 bar.update()
                 bar.set_postfix(success=f"{recent.count('success') / len(recent):.0%}")
     finally:

@@ -1,7 +1,9 @@
 """``mas reproduce NAME --out DIR [--seeds K]``: re-run one of the paper's experiments and report it.
 
 * ``fig7`` (:mod:`trainers.reproduce.fig7`): the four 3-on-1 learning curves of Fig. 7;
-* ``table1`` (:mod:`trainers.reproduce.table1`): the 1-vs-1 simultaneous learning and Table 1's rows.
+* ``table1`` (:mod:`trainers.reproduce.table1`): the 1-vs-1 simultaneous learning and Table 1's rows;
+* ``fig13`` / ``fig15`` (:mod:`trainers.reproduce.fig13`): the 5-on-4 gate with / without the
+  receivers' state value estimators.
 
 Each writes into ``DIR``: ``results.json``, a PNG plot, a markdown table with the paper's numbers
 beside ours, and ``runs/<config>__seed<k>/`` (ordinary run folders: ``mas eval`` works on them).
@@ -32,4 +34,9 @@ def reproduce(name: str, out: str | Path, *, seeds: int = 3, workers: int | None
 
         return table1.run(out, seeds=seeds, workers=workers, overrides=list(overrides or []),
                           eval_trials=eval_trials)
-    raise ConfigError(f"reproduce: unknown experiment {name!r} (fig7 | table1)")
+    if name in ("fig13", "fig15"):
+        from trainers.reproduce import fig13
+
+        return fig13.run(out, seeds=seeds, workers=workers, overrides=list(overrides or []),
+                         eval_trials=eval_trials, figure=name)
+    raise ConfigError(f"reproduce: unknown experiment {name!r} (fig7 | table1 | fig13 | fig15)")
