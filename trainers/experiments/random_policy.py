@@ -1,7 +1,8 @@
 """The "100 % random" baseline: every deciding agent picks uniformly random actions.
 
-Episode k is played from ``env.reset(seed=config.seed + k)`` with actions seeded from
-``(config.seed, k)``, so the same seed gives the same ``metrics.jsonl`` (but for ``wall_s``).
+Episode k is played from ``env.reset(seed=episode_seed(config.seed, k))`` (the stream every algorithm
+uses: runs with neighbouring seeds share no episodes) with actions seeded from ``(config.seed, k)``, so
+the same seed gives the same ``metrics.jsonl`` (but for ``wall_s``).
 Runs in this process; ``--workers`` and ``--address`` are not used.
 """
 
@@ -16,6 +17,7 @@ from trainers.config import AlgoConfig, ExperimentConfig
 from trainers.games import make_env
 from trainers.registry import RunContext, register_algo
 from trainers.rollout import RandomPolicy, run_episode
+from trainers.tabular import episode_seed
 
 
 class RandomAlgoConfig(AlgoConfig):
@@ -30,7 +32,7 @@ def run(config: ExperimentConfig, ctx: RunContext) -> None:
         with tqdm(total=config.trials, desc=f"{config.game.name} random", unit="trial", disable=None) as bar:
             for k in range(config.trials):
                 start = time.perf_counter()
-                result = run_episode(env, RandomPolicy(env, config.seed, k), seed=config.seed + k)
+                result = run_episode(env, RandomPolicy(env, config.seed, k), seed=episode_seed(config.seed, k))
                 ctx.logger.write({"trial": k, **result.record(), "wall_s": time.perf_counter() - start})
                 bar.update()
                 bar.set_postfix(success_50=f"{ctx.logger.recent_rate():.0%}")  # rate = episodes/s
