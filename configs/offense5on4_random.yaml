@@ -4,7 +4,7 @@
 # Run: mas train configs/offense5on4_random.yaml [--set trials=1000]
 
 experiment: random        # name; part of the run folder runs/<game>__<experiment>__<seed>__<time>
-seed: 0                   # master seed: episode k is reset with seed + k
+seed: 0                   # master seed: episode k is reset with a seed drawn from (seed, k)
 trials: 100               # number of episodes
 
 game:

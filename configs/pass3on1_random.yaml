@@ -3,7 +3,7 @@
 # Override any key on the command line, e.g. --set trials=10 --set game.options.<option>=<value>.
 
 experiment: random        # name; part of the run folder runs/<game>__<experiment>__<seed>__<time>
-seed: 0                   # master seed: episode k is reset with seed + k
+seed: 0                   # master seed: episode k is reset with a seed drawn from (seed, k)
 trials: 100               # number of episodes
 
 game:

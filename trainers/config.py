@@ -56,7 +56,8 @@ class AlgoConfig(StrictModel):
 class ExperimentConfig(StrictModel):
     experiment: str = Field(pattern=r"^[A-Za-z0-9._-]+$",
                             description="Experiment name; part of the run folder's name.")
-    seed: int = Field(ge=0, description="Master seed; episode k uses seed + k.")
+    seed: int = Field(ge=0, description="Master seed; episode k is reset with a seed drawn from "
+                      "SeedSequence((seed, k)) (trainers.tabular.episode_seed).")
     trials: int = Field(gt=0, description="Number of episodes (trials) to run.")
     game: GameConfig = Field(description="The game and its options.")
     algo: AlgoConfig = Field(description="The algorithm; `algo.name` selects its config class.")

@@ -87,6 +87,7 @@ from mas.gate import Binarizer, Gate
 from trainers.config import AlgoConfig, ExperimentConfig
 from trainers.games import make_env
 from trainers.registry import RunContext, register_algo
+from trainers.tabular import episode_seed
 
 TABLES = "tables.mas"
 MODULES = "modules.mas"
@@ -387,7 +388,7 @@ def run(config: ExperimentConfig, ctx: RunContext) -> None:
                 start = time.perf_counter()
                 rng = np.random.default_rng((config.seed, k, GATE_STREAM))
                 shots = [] if images and k % algo.image_every == 0 else None
-                rec = play(env, team, config.seed + k, rng, algo.epsilon, learn=True, frames_out=shots)
+                rec = play(env, team, episode_seed(config.seed, k), rng, algo.epsilon, learn=True, frames_out=shots)
                 rec = {"trial": k, **rec, "epsilon": algo.epsilon, "wall_s": time.perf_counter() - start}
                 ctx.logger.write(rec)
                 recent.append(rec["outcome"])
