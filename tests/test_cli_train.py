@@ -205,3 +205,9 @@ def test_every_random_config_trains(tmp_path, name):
           "--set", "logging.tensorboard=false"])
     lines = (tmp_path / "metrics.jsonl").read_text().splitlines()
     assert [json.loads(line)["trial"] for line in lines] == [0, 1]
+
+
+def test_ray_flags_for_a_one_process_algorithm_exit_2_before_a_run_folder(in_tmp, capsys):
+    code, err = run_main(["train", PASS, "--workers", "2", "--run-dir", "r"], capsys)
+    assert code == 2 and "'random' runs in one process only" in err
+    assert not (in_tmp / "r").exists()

@@ -43,6 +43,7 @@ def cmd_train(args: argparse.Namespace) -> int:
                 entry.check(config)
             except ValueError as err:
                 raise ConfigError(str(err)) from err
+        distributed.check_supported(config, args)
         run_dir.check_run_dir(args.run_dir)
         games.check_game(config.game, config.seed)
         path = run_dir.make_run_dir(config, args.run_dir)

@@ -85,6 +85,16 @@ def resume_config(args: argparse.Namespace):
     return config
 
 
+def check_supported(config, args: argparse.Namespace) -> None:
+    """Refuse Ray flags for an algorithm that only runs in one process (rather than ignore them)."""
+    from trainers.config import ConfigError
+
+    wants_ray = (args.workers or 0) > 0 or args.address is not None
+    if wants_ray and config.algo.name not in DISTRIBUTED_ALGOS:
+        raise ConfigError(f"--workers/--address: algorithm {config.algo.name!r} runs in one process only "
+                          f"(on Ray: {', '.join(sorted(DISTRIBUTED_ALGOS))}); use --workers 0 or drop the flag")
+
+
 def handles(config, args: argparse.Namespace) -> bool:
     """Whether ``mas train`` gives this run to the distributed runner."""
     return config.algo.name in DISTRIBUTED_ALGOS and (
