@@ -61,7 +61,7 @@ from envs.options import parse_options
 from envs.render import CYAN, GREY, MAGENTA
 from envs.sensors import NormalCamera, OmniCamera, SensorNoise, Sensors
 from envs.soccer_env import SoccerParallelEnv
-from envs.world import BALL_HOLD, BALL_KICK, World
+from envs.world import BALL_FREE, BALL_HOLD, BALL_KICK, World
 
 PASSER, INTERCEPTOR, LEFT, RIGHT = 0, 1, 2, 3
 # Names of the observation entries, index by index (the docstring above documents them).
@@ -121,8 +121,9 @@ class Pass3on1Env(SoccerParallelEnv):
         self._decision_frames = opt.action_repeat if opt.passer_actions == "primitive" else opt.macro_frames
         self.trial = -1
         self.side = "right"
-        self._commands = np.zeros((4, 3))
-        self._modes = np.zeros(4, dtype=np.int64)
+        # Plain lists: World.step reads them element by element every frame (numpy scalars are slower).
+        self._commands: list = [(0.0, 0.0, 0.0)] * 4
+        self._modes: list = [BALL_FREE] * 4
 
     # ----------------------------------------------------------------------------- episode
     def _reset_scene(self, options: dict) -> None:
@@ -176,8 +177,8 @@ class Pass3on1Env(SoccerParallelEnv):
     def _control(self, passer_action: int) -> None:
         w, opt, cmd, modes = self.world, self.opt, self._commands, self._modes
         if self.kicked:
-            cmd[PASSER] = 0.0
-            modes[PASSER] = 0
+            cmd[PASSER] = (0.0, 0.0, 0.0)
+            modes[PASSER] = BALL_FREE
         elif opt.passer_actions == "primitive":
             ix, rem = divmod(passer_action, 9)
             iy, iw = divmod(rem, 3)
