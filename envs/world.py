@@ -226,30 +226,35 @@ class World:
         n = self.n_robots
         dt = p.frame_dt
         self.touched, self.in_region, self.kicked_by = set(), set(self._overlap), -1
-        # Plain-float loop: for a handful of robots it is several times faster than numpy.
-        st, out = self.s, self._out
-        vmax, acc, wmax, wacc = p.max_speed, p.max_accel * dt, p.max_turn, p.max_turn_accel * dt
+        # Plain-float loop: for a handful of robots it is several times faster than numpy, and
+        # conditional expressions are cheaper than min/max/hypot calls (counted with callgrind).
+        st = self.s
+        vmax, vmax2, acc, acc2 = p.max_speed, p.max_speed ** 2, p.max_accel * dt, (p.max_accel * dt) ** 2
+        wmax, wacc = p.max_turn, p.max_turn_accel * dt
+        out: list[float] = []
+        push = out.extend
+        cos, sin, sqrt = math.cos, math.sin, math.sqrt
         for i in range(n):
             th, _, _, cvx, cvy, cw = st[i]
             xd, yd, wd = commands[i]
-            sp = math.hypot(xd, yd)
-            if sp > vmax:
-                xd, yd = xd * vmax / sp, yd * vmax / sp
-            c, si = math.cos(th), math.sin(th)
+            sp2 = xd * xd + yd * yd
+            if sp2 > vmax2:
+                f = vmax / sqrt(sp2)
+                xd, yd = xd * f, yd * f
+            c, si = cos(th), sin(th)
             dvx, dvy = c * xd - si * yd - cvx, si * xd + c * yd - cvy
-            dv = math.hypot(dvx, dvy)
-            if dv > acc:
-                dvx, dvy = dvx * acc / dv, dvy * acc / dv
-            wd = min(max(wd, -wmax), wmax) - cw
-            wd = min(max(wd, -wacc), wacc)
-            j = 3 * i
-            out[j], out[j + 1], out[j + 2] = cvx + dvx, cvy + dvy, cw + wd
+            dv2 = dvx * dvx + dvy * dvy
+            if dv2 > acc2:
+                f = acc / sqrt(dv2)
+                dvx, dvy = dvx * f, dvy * f
+            wd = (wmax if wd > wmax else -wmax if wd < -wmax else wd) - cw
+            wd = wacc if wd > wacc else -wacc if wd < -wacc else wd
+            push((cvx + dvx, cvy + dvy, cw + wd))
         # Ball: constant rolling deceleration until it stops.
         _, _, _, bvx, bvy, bw = st[n]
         bs = math.hypot(bvx, bvy)
         k = max(0.0, bs - p.ball_rolling_decel * dt) / bs if bs > 1e-9 else 0.0
-        j = 3 * n
-        out[j], out[j + 1], out[j + 2] = bvx * k, bvy * k, bw * 0.9
+        push((bvx * k, bvy * k, bw * 0.9))
         self._cmd.flat[: len(out)] = out
         pb.set_space_bodies(self.space, _VEL_FIELDS, self._cmd_buf)
         sub = dt / p.substeps
