@@ -16,7 +16,7 @@ from trainers.config import ConfigError
 Handler = Callable[[argparse.Namespace], int]
 
 
-def _positive_int(text: str) -> int:
+def positive_int(text: str) -> int:
     value = int(text)
     if value <= 0:
         raise argparse.ArgumentTypeError(f"must be > 0, got {value}")
@@ -124,7 +124,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("eval", help="evaluate a finished run (no learning); last stdout line: JSON rates")
     p.add_argument("run_dir", metavar="RUN_DIR")
-    p.add_argument("--trials", type=_positive_int, default=500, metavar="N", help="evaluation trials (500)")
+    p.add_argument("--trials", type=positive_int, default=500, metavar="N", help="evaluation trials (500)")
     p.add_argument("--epsilon", type=float, default=0.0, metavar="E", help="random-action rate (0)")
     p.add_argument("--restrict", action="append", default=[], metavar="AGENT=ID[,ID...]",
                    help="let AGENT's gate choose only these modules, e.g. passer_0=0; repeatable")
@@ -134,11 +134,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("reproduce", help="reproduce one of the paper's figures or tables (fig7 | table1)")
     p.add_argument("name", metavar="NAME", choices=["fig7", "table1", "fig13", "fig15"])
     p.add_argument("--out", required=True, metavar="DIR")
-    p.add_argument("--seeds", type=_positive_int, default=3, metavar="K", help="seeds per config (3)")
-    p.add_argument("--workers", type=_positive_int, metavar="N", help="processes (default: os.cpu_count())")
+    p.add_argument("--seeds", type=positive_int, default=3, metavar="K", help="seeds per config (3)")
+    p.add_argument("--workers", type=positive_int, metavar="N", help="processes (default: os.cpu_count())")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a key of every config run (e.g. trials=60 for a quick check)")
-    p.add_argument("--eval-trials", type=_positive_int, default=500, metavar="N",
+    p.add_argument("--eval-trials", type=positive_int, default=500, metavar="N",
                    help="table1: evaluation trials per row and seed (500)")
     p.set_defaults(handler=cmd_reproduce)
 
@@ -149,9 +149,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("watch", help="render episodes of a run or a config")
     p.add_argument("target", metavar="RUN_DIR|CONFIG")
     p.add_argument("--out", metavar="FILE.gif", help="default: RUN_DIR/watch.gif, or <game>__<experiment>.gif")
-    p.add_argument("--episodes", type=_positive_int, default=1, metavar="N")
+    p.add_argument("--episodes", type=positive_int, default=1, metavar="N")
     p.add_argument("--seed", type=int, default=0, metavar="S")
-    p.add_argument("--every", type=_positive_int, default=2, metavar="K", help="draw every K-th physics frame")
+    p.add_argument("--every", type=positive_int, default=2, metavar="K", help="draw every K-th physics frame")
     p.set_defaults(handler=cmd_watch)
 
     p = sub.add_parser("bench", help="run a speed benchmark from benchmarks/ (e.g. env_speed)")

@@ -6,7 +6,7 @@
 - :mod:`trainers.distributed.learner`: the schedule (batches, trial-order merge, staleness bound),
   circulation, fault handling, logging; ``run(config, ctx, Options(...))``;
 - :mod:`trainers.distributed.checkpoint`: atomic versioned checkpoints and resume;
-- ``python -m trainers.distributed train CONFIG [--workers N] [--address A] [--resume RUN_DIR]``.
+- :mod:`trainers.distributed.cli`: the ``mas train`` flags ``--workers``, ``--address``, ``--resume`` and the rest.
 
 Ray is imported only inside the Ray code paths (``--workers 0`` never imports it).
 """

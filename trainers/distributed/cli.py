@@ -26,21 +26,16 @@ def _nonneg_int(text: str) -> int:
     return value
 
 
-def _pos_int(text: str) -> int:
-    value = int(text)
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {value}")
-    return value
-
-
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    from trainers.cli import positive_int  # one definition of the flag types; cli.py is loaded by now
+
     p.add_argument("--workers", type=_nonneg_int, metavar="N",
                    help="Ray workers (0: in this process, no Ray; with --address and no N: one per cluster CPU)")
     p.add_argument("--address", metavar="ADDR", help="Ray cluster to join: auto | HOST:PORT "
                    "(default with --workers N: start a local Ray with this machine's cores)")
     p.add_argument("--resume", metavar="RUN_DIR", help="continue RUN_DIR from its newest checkpoint to the "
                    "configured total (its config.yaml; give no CONFIG)")
-    p.add_argument("--batch", type=_pos_int, metavar="B", help="trials per remote call (8)")
+    p.add_argument("--batch", type=positive_int, metavar="B", help="trials per remote call (8)")
     p.add_argument("--max-staleness", type=_nonneg_int, metavar="S", help="most earlier trials a trial's "
                    "tables may lack (default: (workers - 1) * batch)")
     p.add_argument("--checkpoint-every", type=_nonneg_int, metavar="K",
