@@ -22,7 +22,12 @@ learning all models predict badly, and the paper (§2.5) shows that assigning mo
 inconsistent selection.  A monolithic agent is ``max_modules=1``.
 
 ``restrict`` limits which modules the gate may pick (Table 1: a player fixed to LM0, LM1 or both);
-``learning = False`` keeps selection running but freezes the tables (evaluation).
+``learning = False`` keeps selection running but freezes the tables (evaluation);
+``assign_modules = False`` keeps learning but leaves module assignment to someone else: a rollout
+worker of distributed training plays on tables that lack the latest trials, and there a run of
+"unexplained" transitions is mostly the other workers' recent exploration missing from its copy,
+not a new situation; the learner, replaying every trial in order, assigns modules (a role, not
+part of the snapshot).
 """
 from __future__ import annotations
 
@@ -70,6 +75,7 @@ class ModularAgent:
         self._window = ReliabilityWindow(window)
         self._window.rescore(0, self.modules[0], self.min_visits)
         self.selected, self.allowed, self.learning = 0, None, True
+        self.assign_modules = True
         self.streak, self.lock, self.steps = 0, 0, 0
         self.spawn_steps: list[int] = []          # step counts at which modules were assigned
         self.last_prediction_error = math.nan     # 1 - P(s'|s,a) under the module that acted
@@ -139,7 +145,7 @@ class ModularAgent:
                                           self.selection, self.temperature)
 
     def _may_spawn(self) -> bool:
-        return (len(self.modules) < self.max_modules and self.allowed is None
+        return (self.assign_modules and len(self.modules) < self.max_modules and self.allowed is None
                 and all(m.experience >= self.min_experience for m in self.modules))
 
     def _learn(self, t: Transition) -> None:

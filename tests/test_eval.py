@@ -30,7 +30,7 @@ def run_main(argv, capsys):
 @pytest.fixture(scope="module")
 def duel_run(tmp_path_factory):
     run = tmp_path_factory.mktemp("eval") / "duel"
-    argv = ["train", DUEL, "--run-dir", str(run)]
+    argv = ["train", DUEL, "--run-dir", str(run), "--workers", "0"]
     for o in FAST:
         argv += ["--set", o]
     main(argv)

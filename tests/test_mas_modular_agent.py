@@ -96,6 +96,19 @@ def test_monolithic_agent_never_spawns():
     assert agent.n_modules == 1 and agent.modules[0].experience == 2000
 
 
+def test_an_agent_that_leaves_assignment_to_the_learner_learns_but_never_spawns():
+    """A distributed rollout worker's copy (``assign_modules = False``): the regime change that makes
+    a normal agent assign a module leaves it with one module that learns every transition; the
+    switch is not part of its snapshot (a role of the copy, not learned state)."""
+    rng = np.random.default_rng(0)
+    agent = make_agent()
+    agent.assign_modules = False
+    feed(agent, LEFT, 3000, rng)
+    feed(agent, RIGHT, 200, rng)
+    assert agent.n_modules == 1 and agent.spawn_steps == [] and agent.modules[0].experience == 3200
+    assert ModularAgent.from_snapshot(agent.export()).assign_modules is True
+
+
 def test_restrict_fixes_the_gate_and_frozen_learning():
     rng = np.random.default_rng(4)
     agent = two_module_agent(rng)

@@ -18,7 +18,7 @@ TRIALS = 60
 @pytest.fixture(scope="module")
 def fig7_run(tmp_path_factory):
     run = tmp_path_factory.mktemp("modular") / "run"
-    main(["train", FIG7, "--run-dir", str(run), "--set", f"trials={TRIALS}", "--set", "game.options.schedule_stage=20",
+    main(["train", FIG7, "--run-dir", str(run), "--workers", "0", "--set", f"trials={TRIALS}", "--set", "game.options.schedule_stage=20",
           "--set", "algo.learners.passer_0.min_experience=100"])
     return run
 

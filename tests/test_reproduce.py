@@ -72,3 +72,35 @@ def test_unknown_reproduce_name_exits_2(tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
         main(["reproduce", "fig8", "--out", str(tmp_path / "x")])
     assert exc.value.code == 2
+
+
+def test_worker_invariance_tiny(tmp_path):
+    """``mas reproduce workers`` on a tiny budget: one embedded Ray for all runs, 0/1/2 workers, results."""
+    import ray
+
+    from trainers.reproduce import workers as invariance
+
+    out = tmp_path / "workers"
+    overrides = ["trials=8", "game.options.schedule_stage=3", "logging.tensorboard=false"]
+    res = invariance.run(out, seeds=2, overrides=overrides, worker_counts=(0, 1, 2), batch=2)
+    assert not ray.is_initialized()  # it started its Ray and shut it down
+    assert res["workers"] == [0, 1, 2] and res["batch"] == 2 and res["trials"] == 8
+    assert {n: d["max_staleness"] for n, d in res["runs"].items()} == {"0": 0, "1": 0, "2": 2}
+    for data in res["runs"].values():
+        assert len(data["success_rate"]) == 2 and all(len(c) == 8 for c in data["success_rate"])
+    assert set(res["checks"]) == {f"{n}_{k}_within_noise" for n in ("1", "2")
+                                  for k in ("stage1_end", "stage2_mean", "stage2_end", "stage3_mean")}
+    one = [json.loads(line) for line in (out / "runs" / "workers1__seed0" / "metrics.jsonl").read_text().splitlines()]
+    two = [json.loads(line) for line in (out / "runs" / "workers2__seed0" / "metrics.jsonl").read_text().splitlines()]
+    assert [r["trial"] for r in two] == list(range(8))
+    strip = lambda recs: [{k: v for k, v in r.items() if k != "wall_s"} for r in recs]  # noqa: E731
+    assert strip(one[:2]) == strip(two[:2])  # the first batch: the same start tables and per-trial streams
+    assert (out / "workers.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "| 2 | 2 |" in (out / "workers.md").read_text()
+
+
+def test_worker_invariance_tolerance():
+    from trainers.reproduce.workers import tolerance
+
+    assert tolerance(0.0, 0.0, 3) == 0.05                      # at least 5 points
+    assert abs(tolerance(0.3, 0.4, 4) - 0.5) < 1e-12           # 2 * sqrt((0.09 + 0.16) / 4)

@@ -32,7 +32,7 @@ def test_watch_a_config_writes_a_gif_of_one_episode(tmp_path, capsys):
 
 def test_watch_a_trained_run_plays_its_learned_tables(tmp_path, capsys):
     run = tmp_path / "run"
-    main(["train", str(ROOT / "configs/duel1v1.yaml"), "--set", "trials=5", "--run-dir", str(run),
+    main(["train", str(ROOT / "configs/duel1v1.yaml"), "--set", "trials=5", "--run-dir", str(run), "--workers", "0",
           "--set", "logging.tensorboard=false"])
     main(["watch", str(run), "--episodes", "2"])
     frames_of(run / "watch.gif")

@@ -131,8 +131,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, metavar="S", help="evaluation seed (default: the run's seed)")
     p.set_defaults(handler=cmd_eval)
 
-    p = sub.add_parser("reproduce", help="reproduce one of the paper's figures or tables (fig7 | table1)")
-    p.add_argument("name", metavar="NAME", choices=["fig7", "table1", "fig13", "fig15"])
+    p = sub.add_parser("reproduce", help="reproduce one of the paper's figures or tables "
+                       "(fig7 | table1 | fig13 | fig15), or the worker-count invariance of training (workers)")
+    p.add_argument("name", metavar="NAME", choices=["fig7", "table1", "fig13", "fig15", "workers"])
     p.add_argument("--out", required=True, metavar="DIR")
     p.add_argument("--seeds", type=positive_int, default=3, metavar="K", help="seeds per config (3)")
     p.add_argument("--workers", type=positive_int, metavar="N", help="processes (default: os.cpu_count())")

@@ -3,7 +3,9 @@
 * ``fig7`` (:mod:`trainers.reproduce.fig7`): the four 3-on-1 learning curves of Fig. 7;
 * ``table1`` (:mod:`trainers.reproduce.table1`): the 1-vs-1 simultaneous learning and Table 1's rows;
 * ``fig13`` / ``fig15`` (:mod:`trainers.reproduce.fig13`): the 5-on-4 gate with / without the
-  receivers' state value estimators.
+  receivers' state value estimators;
+* ``workers`` (:mod:`trainers.reproduce.workers`): not a figure of the paper but the claim of the
+  distributed runner: the same seeds on 0, 1, 2 and 4 workers give the same success curve within noise.
 
 Each writes into ``DIR``: ``results.json``, a PNG plot, a markdown table with the paper's numbers
 beside ours, and ``runs/<config>__seed<k>/`` (ordinary run folders: ``mas eval`` works on them).
@@ -39,4 +41,8 @@ def reproduce(name: str, out: str | Path, *, seeds: int = 3, workers: int | None
 
         return fig13.run(out, seeds=seeds, workers=workers, overrides=list(overrides or []),
                          eval_trials=eval_trials, figure=name)
-    raise ConfigError(f"reproduce: unknown experiment {name!r} (fig7 | table1 | fig13 | fig15)")
+    if name == "workers":
+        from trainers.reproduce import workers as invariance
+
+        return invariance.run(out, seeds=seeds, overrides=list(overrides or []))
+    raise ConfigError(f"reproduce: unknown experiment {name!r} (fig7 | table1 | fig13 | fig15 | workers)")
