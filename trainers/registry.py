@@ -13,6 +13,13 @@ an algorithm is adding one file with one ``register_algo(...)`` call::
 
     register_algo("mine", MyAlgoConfig, run)
 
+An algorithm that the distributed runner (``mas train --workers N``, ``--resume``; Ray workers, the
+trial-order learner, checkpoints) can train also passes ``distributed=PROGRAM``, a
+:class:`trainers.distributed.program.Program` saying how to build its master tables, what a worker
+plays and ships per trial, how the master applies it, and its per-trial logging (``modular``:
+``trainers.distributed.program.MODULAR``; ``gate``: ``trainers.experiments.gate.GATE``), and is listed in
+``trainers.distributed.cli.DISTRIBUTED_ALGOS``.
+
 Keep heavy imports (ray, torchrl) inside the run function: every ``mas`` call imports all experiments.
 """
 
@@ -26,6 +33,7 @@ from typing import TYPE_CHECKING, Callable, Optional
 
 if TYPE_CHECKING:  # pragma: no cover
     from trainers.config import AlgoConfig, ExperimentConfig
+    from trainers.distributed.program import Program
     from trainers.run_dir import MetricsLogger
 
 
@@ -51,6 +59,7 @@ class AlgoEntry:
     run: RunFn
     check: Optional[CheckFn] = None
     evaluate: Optional[EvaluateFn] = None
+    distributed: Optional[Program] = None
 
 
 _ALGOS: dict[str, AlgoEntry] = {}
@@ -58,7 +67,7 @@ _discovered = False
 
 
 def register_algo(name: str, config: type[AlgoConfig], run: RunFn, check: Optional[CheckFn] = None,
-                  evaluate: Optional[EvaluateFn] = None) -> None:
+                  evaluate: Optional[EvaluateFn] = None, distributed: Optional[Program] = None) -> None:
     """Register algorithm ``name``.
 
     ``config``: an ``AlgoConfig`` subclass whose ``name`` field is ``Literal[name]`` with default ``name``.
@@ -70,12 +79,14 @@ def register_algo(name: str, config: type[AlgoConfig], run: RunFn, check: Option
     ``evaluate(config, run_dir, *, trials, epsilon, restrict, seed)``: optional; plays ``trials``
     evaluation episodes of a finished run without learning (``mas eval``) and returns
     ``{"trials": [per-trial dict with at least "outcome"], ...}`` (see :mod:`trainers.evaluate`).
+    ``distributed``: optional; the algorithm's :class:`trainers.distributed.program.Program` (the
+    distributed runner trains only algorithms that have one).
     """
     if name in _ALGOS and _ALGOS[name].config is not config:
         raise ValueError(f"algorithm {name!r} is already registered by {_ALGOS[name].config.__module__}")
     if config.model_fields["name"].default != name:
         raise ValueError(f"{config.__name__}.name must default to {name!r}")
-    _ALGOS[name] = AlgoEntry(config, run, check, evaluate)
+    _ALGOS[name] = AlgoEntry(config, run, check, evaluate, distributed)
 
 
 def _discover() -> None:

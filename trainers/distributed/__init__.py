@@ -1,8 +1,12 @@
-"""Distributed training on Ray for the tabular algorithms: workers, the learner, checkpoints.
+"""Distributed training on Ray for the tabular algorithms (``modular``, ``gate``): workers, the learner,
+checkpoints.
 
-- :mod:`trainers.distributed.program`: what one trial ships (record + per-agent transitions) and how
-  the master applies it;
-- :mod:`trainers.distributed.workers`: the rollout worker (env + team copy), plain and as a Ray actor;
+- :mod:`trainers.distributed.program`: the per-algorithm seam (``Program``: the master, what a worker
+  plays and ships per trial, how the master applies it, per-trial logging, ``tables.mas``), registered
+  with each algorithm, and the modular algorithm's program (record + per-agent transitions); the gate's
+  is ``trainers.experiments.gate.GATE``;
+- :mod:`trainers.distributed.workers`: the rollout worker (env + the algorithm's player), plain and as a
+  Ray actor;
 - :mod:`trainers.distributed.learner`: the schedule (batches, trial-order merge, staleness bound),
   circulation, fault handling, logging; ``run(config, ctx, Options(...))``;
 - :mod:`trainers.distributed.checkpoint`: atomic versioned checkpoints and resume;

@@ -7,9 +7,12 @@ older ones are deleted only after the new one is in place, so a failed write nev
 good checkpoint. Payload (a plain dict, ``format: mas-checkpoint``, ``version: 1``):
 
 - ``trials``: trials 0..trials-1 are in the tables and in ``metrics.jsonl``; the run resumes at ``trials``;
-- ``learners``: the master tables (``TabularTeam.export()``);
-- ``rng``: the in-process team's action-RNG state (``bit_generator.state``; None for Ray runs, whose
-  per-trial streams need no state);
+- ``learners``: the master tables (the algorithm's ``Program`` export: ``TabularTeam.export()`` for
+  modular, the team gate snapshot for gate);
+- ``rng``: the in-process team's action-RNG state (``bit_generator.state``; None for Ray runs and for
+  the gate, whose per-trial streams need no state);
+- ``trial_log``: the state of the algorithm's per-trial logging (the gate's ``train/*_rate`` windows;
+  None for modular);
 - ``metrics_offset``: byte size of ``metrics.jsonl`` after trial ``trials - 1`` (resume truncates to it,
   so every trial appears exactly once), ``logger``: outcome counts and the success window;
 - ``config``: the resolved config (YAML text), ``options``: the distributed options, ``mode``.

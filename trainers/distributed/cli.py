@@ -16,7 +16,7 @@ from pathlib import Path
 
 from trainers.config import ConfigError
 
-DISTRIBUTED_ALGOS = ("modular",)
+DISTRIBUTED_ALGOS = ("modular", "gate")  # algorithms with a registered distributed Program
 
 
 def _nonneg_int(text: str) -> int:

@@ -1,29 +1,44 @@
 """The driver-side learner: schedules batches of trials on workers, merges their experience in trial
 order into the master tables, circulates the merged tables, logs, checkpoints, survives worker deaths.
 
+It knows no algorithm: the algorithm's :class:`~trainers.distributed.program.Program` (registered with
+it, see :mod:`trainers.distributed.program`) builds the master and the workers' players, applies one
+trial's experience, logs per trial and writes ``tables.mas``; ``DISTRIBUTED_ALGOS`` (``modular``,
+``gate``) have one. ``program.setup`` runs once in the driver before any trial (the gate: load or
+pretrain its behaviour modules, copy them into the run folder); its result is ``ray.put`` once and
+given to every worker actor at construction.
+
 Schedule (deterministic, independent of timing and of how many workers there are):
 
 - trials ``start..total-1`` are cut into batches of ``batch`` consecutive trials; batch ``j`` covers
   trials ``start + j*batch ...``; one remote call plays one batch (an episode of the 3-on-1 game is
-  ~50 ms, so a call is far above Ray's ~1 ms overhead and the table load is amortized over the batch);
+  ~50 ms, of the 5-on-4 game ~20 ms, so a call is far above Ray's ~1 ms overhead and the table load
+  is amortized over the batch);
 - ``M_v`` is the master after merging batches ``0..v-1`` (``M_0``: the start tables). Batch ``j`` is
   played on ``M_{max(0, j - lag)}`` with ``lag = max_staleness // batch``; within the batch the worker
   learns from its own trials as the single-process run does;
 - the learner applies batch results strictly in trial order (a batch that returns early waits in a
-  buffer): trial ``k``'s transitions go into the master only after those of every trial ``< k``, per
-  agent in the order they were observed (``program.apply_trial``);
+  buffer): trial ``k``'s experience goes into the master only after that of every trial ``< k``
+  (``program.apply``; modular: each agent's transitions in the order they were observed, gate: the
+  episode's decisions through ``learn_episode``, then circulation); the per-trial records and the
+  program's per-trial logging follow in the same order;
 - so a trial is played on tables that lack at most ``lag * batch <= max_staleness`` earlier trials
   (its *staleness*, logged as ``perf/staleness``): the bound is enforced by not dispatching batch ``j``
   before batch ``j - lag`` is merged, i.e. at most ``lag + 1`` batches are in flight. The default
   ``max_staleness = (workers - 1) * batch`` keeps every worker busy; ``max_staleness=0`` is the
   sequential schedule (one batch at a time).
-- Each trial's action noise comes from its own stream ``trial_rng(seed, k)``. Together with the fixed
-  schedule this makes a Ray run a deterministic function of (config, batch, max_staleness): the same
-  tables and metrics (but ``wall_s``) whatever the number of workers, their speed, or their deaths.
+- Each trial's action noise comes from its own stream (modular: ``trial_rng(seed, k)``, gate:
+  ``(seed, k, GATE_STREAM)``, its single-process run's). Together with the fixed schedule this makes a
+  Ray run a deterministic function of (config, batch, max_staleness): the same tables and metrics (but
+  ``wall_s``) whatever the number of workers, their speed, or their deaths. The master is the
+  single-process learner fed every trial's experience in trial order, that experience gathered on
+  tables at most ``max_staleness`` trials old; for the gate, whose single-process run already uses
+  per-trial streams, ``max_staleness=0`` gives exactly its single-process run.
 
-``workers=0`` runs in the driver without Ray: exactly the single-process ``modular`` run (one team,
-one continuing RNG stream), plus checkpoints. A worker whose process dies is restarted by Ray
-(``max_restarts``) and the batch it was playing is re-submitted with the same tables and trials; the
+``workers=0`` runs in the driver without Ray (``program.local``): exactly the algorithm's single-process
+run (modular: one team, one continuing RNG stream), plus checkpoints and ``--resume``. A worker whose
+process dies is restarted by Ray (``max_restarts``; it gets ``setup``'s object again, which the driver
+holds for the whole run) and the batch it was playing is re-submitted with the same tables and trials; the
 learner merges each batch once (by batch index), so every trial is played to completion and logged
 exactly once. Workers are managed here, not by ``ray.util.ActorPool`` (which drops a restarted actor).
 """
@@ -41,12 +56,9 @@ from typing import Any, Optional
 
 from tqdm import tqdm
 
-import mas
 from trainers.config import ConfigError, dump_config
 from trainers.distributed import checkpoint as ckpt
-from trainers.distributed.program import apply_trial
-
-TABLES = "tables.mas"
+from trainers.distributed.program import program_for
 
 
 @dataclass
@@ -96,14 +108,19 @@ def run(config, ctx, options: Options | None = None) -> dict[str, Any]:
         ckpt.truncate_metrics(run_dir, int(state["metrics_offset"]))
         ckpt.restore_logger(ctx.logger, state["logger"])
         print(f"mas train: resuming {run_dir} at trial {start} of {config.trials}", file=sys.stderr)
+    program = program_for(config)
+    shared = program.setup(config, run_dir)  # once, in the driver (gate: the behaviour modules)
+    trial_log = program.trial_log(config)
+    if state is not None:
+        trial_log.restore(state.get("trial_log"))
     if options.workers == 0:
-        return _run_in_process(config, ctx, options, state, start)
-    return _run_ray(config, ctx, options, state, start)
+        return _run_in_process(config, ctx, options, state, start, program, shared, trial_log)
+    return _run_ray(config, ctx, options, state, start, program, shared, trial_log)
 
 
 # ------------------------------------------------------------------------------------------ shared
 def _checkpoint(run_dir: Path, config, options: Options, logger, trials: int, learners: dict,
-                rng_state, mode: str) -> Path:
+                rng_state, mode: str, trial_log) -> Path:
     """Save a checkpoint; the caller then reloads its tables from ``learners``.
 
     ``ModularAgent.from_snapshot(export())`` rebuilds the planners' sweep queues, which can change the
@@ -112,7 +129,7 @@ def _checkpoint(run_dir: Path, config, options: Options, logger, trials: int, le
     ``checkpoint_every=0`` (only the final checkpoint) ``workers=0`` is the single-process run exactly.
     """
     return ckpt.save_checkpoint(run_dir, {
-        "trials": trials, "learners": learners, "rng": rng_state, "mode": mode,
+        "trials": trials, "learners": learners, "rng": rng_state, "mode": mode, "trial_log": trial_log.state(),
         "metrics_offset": ckpt.metrics_offset(run_dir), "logger": ckpt.logger_state(logger),
         "config": dump_config(config), "options": asdict(options)}, keep=options.keep)
 
@@ -135,43 +152,33 @@ def _postfix(bar, logger, done: int, t0: float, **extra) -> None:
                     **extra)
 
 
-def _finish(run_dir: Path, config, learners: dict) -> None:
-    mas.save({"learners": learners, "trials": config.trials}, run_dir / TABLES)
-
-
 # -------------------------------------------------------------------------------------- in-process
-def _run_in_process(config, ctx, options: Options, state, start: int) -> dict[str, Any]:
-    from trainers.experiments.modular import record
-    from trainers.games import make_env
-    from trainers.tabular import TabularTeam, episode_seed
-
+def _run_in_process(config, ctx, options: Options, state, start: int, program, shared, trial_log) -> dict[str, Any]:
     run_dir, logger = Path(ctx.run_dir), ctx.logger
-    env = make_env(config.game)
-    team = TabularTeam(env, config.algo.learners, config.seed)
+    env = program.make_env(config, playing=True)
+    local = program.local(config, env, shared)
     if state is not None:
-        team.load(state["learners"])
+        local.load(state["learners"])
         if state.get("rng") is not None:
-            team.rng.bit_generator.state = state["rng"]
-    env_s = learner_s = 0.0
+            local.set_rng_state(state["rng"])
     t0 = time.perf_counter()
     logger.scalar("perf/workers", 0, start)
     logger.scalar("perf/staleness", 0, start)
     try:
         with _bar(config, start) as bar:
             for k in range(start, config.trials):
-                t = time.perf_counter()
-                stats = team.play_episode(env, episode_seed(config.seed, k), options={"trial": k})
-                env_s, learner_s = env_s + stats.env_s, learner_s + stats.learner_s
-                logger.write({**record(k, stats), "wall_s": time.perf_counter() - t})
+                trial, rec, experience = local.play(env, k)
+                logger.write(rec)
+                trial_log.log(logger, trial, rec, experience)
                 bar.update()
                 _postfix(bar, logger, k + 1 - start, t0)
                 if _due(options, k, k + 1, config.trials):
-                    tables = team.export()
-                    _checkpoint(run_dir, config, options, logger, k + 1, tables, team.rng.bit_generator.state,
-                                "in-process")
-                    team.load(tables)  # continue from exactly what was saved (see _checkpoint)
-        logger.scalar("perf/learner_fraction", learner_s / max(env_s, 1e-9), config.trials)
-        _finish(run_dir, config, team.export())
+                    tables = local.export()
+                    _checkpoint(run_dir, config, options, logger, k + 1, tables, local.rng_state(), "in-process",
+                                trial_log)
+                    local.load(tables)  # continue from exactly what was saved (see _checkpoint)
+        local.finish(logger, config.trials)
+        program.save(run_dir, config, local.export(), shared)
     finally:
         env.close()
     return {"mode": "in-process", "workers": 0, "trials": config.trials - start, "restarts": 0, "lag": 0,
@@ -211,17 +218,15 @@ def _actor_errors():
                              getattr(rex, "ActorDiedError", None)) if e is not None)
 
 
-def _run_ray(config, ctx, options: Options, state, start: int) -> dict[str, Any]:
+def _run_ray(config, ctx, options: Options, state, start: int, program, shared, trial_log) -> dict[str, Any]:
     import ray
 
     from trainers.distributed.workers import remote_worker_class
-    from trainers.games import make_env
-    from trainers.tabular import TabularTeam
 
     run_dir, logger = Path(ctx.run_dir), ctx.logger
     started = _init_ray(options)
     actors: list = []
-    env = make_env(config.game)
+    env = program.make_env(config, playing=False)
     try:
         n_workers = options.workers
         cpus = int(ray.cluster_resources().get("CPU", 1))
@@ -235,7 +240,7 @@ def _run_ray(config, ctx, options: Options, state, start: int) -> dict[str, Any]
             raise ConfigError(f"--workers {n_workers}: the Ray cluster has only {cpus} CPUs")
         lag = options.lag(n_workers)
         B = options.batch
-        master = TabularTeam(env, config.algo.learners, config.seed)  # the master tables (never plays)
+        master = program.master(config, env, shared)  # the master tables (never plays)
         if state is not None:
             master.load(state["learners"])
         batches = [list(range(s, min(s + B, config.trials))) for s in range(start, config.trials, B)]
@@ -245,7 +250,10 @@ def _run_ray(config, ctx, options: Options, state, start: int) -> dict[str, Any]
         Actor = remote_worker_class(options.max_restarts)
         data = config.model_dump(mode="json")
         tag = uuid.uuid4().hex[:8]  # named actors: `ray list actors` shows them, tests find their pids
-        actors = [Actor.options(name=f"mas-worker-{i}-{tag}").remote(data) for i in range(n_workers)]
+        # Put once; each actor (a restarted one again) gets it at construction. Held here for the whole run:
+        # a restart re-fetches it (Ray warns once that restarts need such arguments kept, ray-project/ray#53727).
+        shared_ref = None if shared is None else ray.put(shared)
+        actors = [Actor.options(name=f"mas-worker-{i}-{tag}").remote(data, shared_ref) for i in range(n_workers)]
         failures = [0] * n_workers
         suspect = [False] * n_workers
         idle = deque(range(n_workers))
@@ -302,8 +310,8 @@ def _run_ray(config, ctx, options: Options, state, start: int) -> dict[str, Any]
                 while merged in done_results:  # merge strictly in trial order
                     out = done_results.pop(merged)
                     tm = time.perf_counter()
-                    for _trial, _rec, transitions in out["results"]:
-                        apply_trial(master, transitions)
+                    for _trial, _rec, experience in out["results"]:
+                        program.apply(master, experience)
                     apply_s += time.perf_counter() - tm
                     merged += 1
                     versions[merged] = ray.put(master.export())
@@ -311,8 +319,9 @@ def _run_ray(config, ctx, options: Options, state, start: int) -> dict[str, Any]
                         del versions[v]
                     dt = time.perf_counter() - tm
                     merge_s += dt
-                    for _trial, rec, _transitions in out["results"]:
+                    for trial, rec, experience in out["results"]:
                         logger.write(rec)
+                        trial_log.log(logger, trial, rec, experience)
                     first, last = batches[merged - 1][0], batches[merged - 1][-1]
                     staleness = first - (start + version_of(merged - 1) * B)  # trials missing from M_v
                     logger.scalar("perf/merge_ms", 1000 * dt / len(out["results"]), last)
@@ -325,9 +334,9 @@ def _run_ray(config, ctx, options: Options, state, start: int) -> dict[str, Any]
                     _postfix(bar, logger, last + 1 - start, t0, workers=n_workers)
                     if _due(options, first, last + 1, config.trials):
                         tables = master.export()
-                        _checkpoint(run_dir, config, options, logger, last + 1, tables, None, "ray")
+                        _checkpoint(run_dir, config, options, logger, last + 1, tables, None, "ray", trial_log)
                         master.load(tables)
-        _finish(run_dir, config, master.export())
+        program.save(run_dir, config, master.export(), shared)
         return {"mode": "ray", "workers": n_workers, "trials": config.trials - start, "restarts": restarts,
                 "lag": lag, "batch": B, "merge_s": merge_s, "apply_s": apply_s, "load_s": load_s,
                 "play_s": play_s, "first_merge_s": first_merge_s, "first_batch": len(batches[0]) if batches else 0,

@@ -1,20 +1,49 @@
-"""What a worker runs and what the learner applies, for the tabular modular algorithm (``algo: modular``).
+"""The per-algorithm seam of distributed training (:class:`Program`), and the program of ``algo: modular``.
 
-A *trial result* is ``(trial, record, transitions)``: the metrics record of the trial (the same dict the
-single-process ``modular`` run writes, ``wall_s`` included) and, per learning agent, the semi-Markov
-transitions ``(s, a, r, s2, tau, done)`` its ``ModularAgent.observe`` received during the episode, in order.
+The learner (:mod:`trainers.distributed.learner`) and the workers (:mod:`trainers.distributed.workers`)
+know no algorithm. An algorithm that can be trained by them registers a :class:`Program` next to itself,
+``register_algo(name, ..., distributed=PROGRAM)`` (:mod:`trainers.registry`; :func:`program_for` looks it
+up), which answers:
 
+- ``setup(config, run_dir)``: once, in the driver, before anything is played: what every worker needs
+  besides the config (``shared``; the gate: its pretrained behaviour modules). The learner ``ray.put`` s
+  it once and hands the reference to each worker actor's constructor (a restarted actor gets it again):
+  workers on other cluster nodes share no disk with the driver. It may write files the run folder needs.
+- ``make_env(config, playing=)``: the env of a player (``playing=True``) or of the master.
+- ``master(config, env, shared)``: the master tables, an object with ``export() -> tables`` (a plain
+  picklable snapshot: what workers load, what checkpoints and ``save`` take) and ``load(tables)``;
+  ``apply(master, experience)`` learns one trial's experience into it (the learner calls it in trial order).
+- ``player(config, env, shared)``: what a worker hosts: ``load(tables)`` and ``play(env, trial) ->
+  (trial, record, experience)``; it learns from its own trials as the single-process run does, and draws
+  trial ``trial``'s action noise from a stream of that trial's own (independent of which worker plays it).
+  ``record`` is the metrics record of the algorithm's single-process run, ``wall_s`` included.
+- ``local(config, env, shared)``: the in-process run (``--workers 0``): a player that also has
+  ``export()`` and the :class:`Local` hooks (``rng_state`` of a continuing action stream to checkpoint,
+  ``finish`` for end-of-run scalars). Default: ``player(...)``, when the per-trial streams make the
+  player the single-process run already.
+- ``trial_log(config)``: the per-trial logging of the single-process run beyond ``metrics.jsonl``
+  (a :class:`TrialLog`; TensorBoard windows, images), fed in trial order after each record is written;
+  its ``state()`` travels in checkpoints.
+- ``save(run_dir, config, tables, shared)``: ``tables.mas`` in the single-process run's format
+  (``mas eval RUN_DIR`` reads it).
+
+The modular program (:data:`MODULAR`): a *trial result* is ``(trial, record, transitions)``, the metrics
+record of the trial and, per learning agent, the semi-Markov transitions ``(s, a, r, s2, tau, done)``
+its ``ModularAgent.observe`` received during the episode, in order (:class:`RecordingTeam`).
 :func:`apply_trial` feeds them to the master team exactly as ``TabularTeam.play_episode`` feeds a live
 agent (``new_episode`` -> ``observe`` each transition -> ``replan(episode_backups)``). A ``ModularAgent``'s
 state depends only on that call sequence (``act`` reads the tables, never writes them), so a master that
 starts from the tables a worker started from ends in exactly the worker's state; in general the master
 is the single-process learner fed every trial's experience in trial order, the experience having been
-gathered with tables up to ``max_staleness`` trials old (see :mod:`trainers.distributed.learner`).
+gathered with tables up to ``max_staleness`` trials old (see :mod:`trainers.distributed.learner`). Its
+in-process run (:class:`ModularLocal`) is exactly the single-process ``modular`` run (one team, one
+continuing action stream, checkpointed).
 """
 
 from __future__ import annotations
 
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -22,11 +51,81 @@ import numpy as np
 from trainers.tabular import TabularTeam, episode_seed
 
 Transition = tuple  # (s: int, a: int, r: float, s2: int | None, tau: float, done: bool)
-TrialResult = tuple  # (trial: int, record: dict, transitions: {agent: [Transition, ...]})
+TrialResult = tuple  # (trial: int, record: dict, experience: the program's; modular: {agent: [Transition, ...]})
 
 RNG_STREAM = 0xD157  # per-trial action streams of distributed runs: SeedSequence((seed, 0x7AB, RNG_STREAM, k))
 
 
+# ------------------------------------------------------------------------------------------ the seam
+class TrialLog:
+    """Per-trial logging beyond ``metrics.jsonl`` (none here); subclass for an algorithm that has some."""
+
+    def log(self, logger, trial: int, record: dict, experience: Any) -> None:
+        """Called in trial order, right after ``logger.write(record)``."""
+
+    def state(self) -> Any:
+        """A plain picklable state for checkpoints (None: nothing to keep)."""
+        return None
+
+    def restore(self, state: Any) -> None:
+        """Continue from ``state()`` of a checkpoint (None: as saved by a log without state)."""
+
+
+class Local:
+    """Defaults of an in-process run: per-trial action streams (no RNG state), nothing logged at the end."""
+
+    def rng_state(self) -> Any:
+        return None
+
+    def set_rng_state(self, state: Any) -> None:
+        raise ValueError("this in-process run keeps no RNG state")
+
+    def finish(self, logger, trials: int) -> None:
+        """End-of-run scalars, before the tables are saved."""
+
+
+class Program:
+    """How the distributed runner trains one algorithm (see the module docstring)."""
+
+    def setup(self, config, run_dir: Path) -> Any:
+        return None
+
+    def make_env(self, config, *, playing: bool):
+        from trainers.games import make_env
+
+        return make_env(config.game)
+
+    def master(self, config, env, shared):
+        raise NotImplementedError
+
+    def apply(self, master, experience) -> None:
+        raise NotImplementedError
+
+    def player(self, config, env, shared):
+        raise NotImplementedError
+
+    def local(self, config, env, shared):
+        return self.player(config, env, shared)
+
+    def trial_log(self, config) -> TrialLog:
+        return TrialLog()
+
+    def save(self, run_dir: Path, config, tables: dict, shared) -> None:
+        raise NotImplementedError
+
+
+def program_for(config) -> Program:
+    """The registered program of ``config.algo.name`` (``ConfigError`` if it has none)."""
+    from trainers.config import ConfigError
+    from trainers.registry import get_algo
+
+    program = get_algo(config.algo.name).distributed
+    if program is None:
+        raise ConfigError(f"algo.name: {config.algo.name!r} has no distributed program (it runs in one process)")
+    return program
+
+
+# --------------------------------------------------------------------------------------------- modular
 def trial_rng(seed: int, trial: int) -> np.random.Generator:
     """Action-noise generator of trial ``trial`` in a distributed run (independent of which worker plays it)."""
     return np.random.default_rng(np.random.SeedSequence((seed, 0x7AB, RNG_STREAM, trial)))
@@ -57,9 +156,10 @@ class RecordingTeam:
         self._wrap()
 
     def play(self, env, trial: int, rng: np.random.Generator | None = None) -> TrialResult:
-        """Play trial ``trial`` (learning locally as the single-process run does); returns its result."""
-        if rng is not None:
-            self.team.rng = rng
+        """Play trial ``trial`` (learning locally as the single-process run does); returns its result.
+
+        Action noise from ``rng``, by default the trial's own stream ``trial_rng(seed, trial)``."""
+        self.team.rng = trial_rng(self.config.seed, trial) if rng is None else rng
         for entries in self.log.values():
             entries.clear()
         start = time.perf_counter()
@@ -87,3 +187,57 @@ def apply_trial(team: TabularTeam, transitions: dict[str, list[Transition]]) -> 
             agent.observe(*t)
         if agent.learning:
             agent.replan(cfg.episode_backups)
+
+
+class ModularLocal(Local):
+    """``--workers 0``: exactly the single-process ``modular`` run (one team, one continuing action stream)."""
+
+    def __init__(self, config, env):
+        self.config = config
+        self.team = TabularTeam(env, config.algo.learners, config.seed)
+        self.env_s = self.learner_s = 0.0
+
+    def play(self, env, trial: int) -> TrialResult:
+        start = time.perf_counter()
+        stats = self.team.play_episode(env, episode_seed(self.config.seed, trial), options={"trial": trial})
+        self.env_s, self.learner_s = self.env_s + stats.env_s, self.learner_s + stats.learner_s
+        return trial, {**record_fields(trial, stats), "wall_s": time.perf_counter() - start}, None
+
+    def export(self) -> dict:
+        return self.team.export()
+
+    def load(self, tables: dict) -> None:
+        self.team.load(tables)
+
+    def rng_state(self) -> Any:
+        return self.team.rng.bit_generator.state
+
+    def set_rng_state(self, state: Any) -> None:
+        self.team.rng.bit_generator.state = state
+
+    def finish(self, logger, trials: int) -> None:
+        logger.scalar("perf/learner_fraction", self.learner_s / max(self.env_s, 1e-9), trials)
+
+
+class ModularProgram(Program):
+    """``algo: modular``: workers ship each trial's observed transitions, the master replays them."""
+
+    def master(self, config, env, shared) -> TabularTeam:
+        return TabularTeam(env, config.algo.learners, config.seed)  # the master tables (never plays)
+
+    def apply(self, master: TabularTeam, experience) -> None:
+        apply_trial(master, experience)
+
+    def player(self, config, env, shared) -> RecordingTeam:
+        return RecordingTeam(env, config)
+
+    def local(self, config, env, shared) -> ModularLocal:
+        return ModularLocal(config, env)
+
+    def save(self, run_dir: Path, config, tables: dict, shared) -> None:
+        from trainers.experiments.modular import save_tables
+
+        save_tables(run_dir, config, tables)
+
+
+MODULAR = ModularProgram()

@@ -1,10 +1,12 @@
-"""Rollout workers: each hosts one env and a copy of the team's learners and plays batches of trials.
+"""Rollout workers: each hosts one env and a player of the algorithm and plays batches of trials.
 
 ``Worker`` is plain Python (the in-process tests use it directly); :func:`remote_worker_class` wraps it
 as a Ray actor class (``num_cpus=1``, ``max_restarts``; ``max_task_retries=0`` so the driver *sees* a
-death and re-submits the batch itself, see :mod:`trainers.distributed.learner`). A restarted actor
-re-runs ``__init__`` (fresh env and team) and needs nothing else: every batch brings the tables it is
-to be played on.
+death and re-submits the batch itself, see :mod:`trainers.distributed.learner`). What it plays comes
+from the algorithm's :class:`trainers.distributed.program.Program` (``program.player``; the modular
+algorithm's is a ``RecordingTeam``). A restarted actor re-runs ``__init__`` (fresh env and player, the
+program's ``shared`` object fetched again from Ray's object store, where the driver holds it for the
+whole run) and needs nothing else: every batch brings the tables it is to be played on.
 """
 
 from __future__ import annotations
@@ -13,19 +15,22 @@ import os
 import time
 from typing import Any
 
-from trainers.distributed.program import RecordingTeam, TrialResult, trial_rng
+from trainers.distributed.program import TrialResult, program_for
 
 
 class Worker:
-    """One env + one ``RecordingTeam``; ``run_batch`` plays consecutive trials on given tables."""
+    """One env + one player of the algorithm; ``run_batch`` plays consecutive trials on given tables.
 
-    def __init__(self, config_data: dict[str, Any]):
+    ``shared``: the program's ``setup`` result (the gate's behaviour modules; None for modular); the
+    learner passes a reference to it in Ray's object store, which Ray resolves before ``__init__``."""
+
+    def __init__(self, config_data: dict[str, Any], shared: Any = None):
         from trainers.config import validate_config
-        from trainers.games import make_env
 
         self.config = validate_config(config_data)
-        self.env = make_env(self.config.game)
-        self.team = RecordingTeam(self.env, self.config)
+        program = program_for(self.config)
+        self.env = program.make_env(self.config, playing=True)
+        self.team = program.player(self.config, self.env, shared)
         self.loaded_version: int | None = None
 
     def pid(self) -> int:
@@ -37,7 +42,7 @@ class Worker:
     def run_batch(self, trials: list[int], version: int, tables: dict) -> dict[str, Any]:
         """Play ``trials`` in order, starting from ``tables`` (master version ``version``).
 
-        The team learns from its own trials within the batch (as the single-process run does); the
+        The player learns from its own trials within the batch (as the single-process run does); the
         master applies the returned experience. Returns ``{"results": [TrialResult...], "load_s",
         "play_s", "pid"}``.
         """
@@ -45,7 +50,7 @@ class Worker:
         self.team.load(tables)          # always: the local copy has learned from the previous batch
         self.loaded_version = version
         load_s = time.perf_counter() - t0
-        results: list[TrialResult] = [self.team.play(self.env, k, trial_rng(self.config.seed, k)) for k in trials]
+        results: list[TrialResult] = [self.team.play(self.env, k) for k in trials]  # each on its own stream
         return {"results": results, "load_s": load_s, "play_s": time.perf_counter() - t0 - load_s,
                 "pid": os.getpid()}
 

@@ -63,6 +63,19 @@ epsilon; TensorBoard also ``train/{success,failure,draw}_rate`` over the last 10
 ``train/action_freq/<behaviour>`` (share of the last 100 trials' decisions), and every
 ``algo.image_every`` trials a top view of that episode (``train/episode``: 12 frames spread over
 the episode, tiled 4 across, as the paper's Fig. 14). ``tables.mas`` (the team gate) is written at the end.
+
+Distributed (``mas train --workers N`` / ``--address`` / ``--resume``; :data:`GATE`, a
+:class:`trainers.distributed.program.Program`): the driver loads (or pretrains) the modules once, copies
+them into the run folder as ``modules.mas`` (a resumed run reuses that copy) and ships the snapshot to
+every worker once; a worker plays trial k exactly as above (same env seed, same per-trial action stream
+``(seed, k, GATE_STREAM)``, learning after each of its episodes) and ships the record and the episode's
+decisions (and the trial's image, if it has one); the master applies trial k's decisions with
+``learn_episode`` (update the copies, then circulate) strictly in trial order. The result is the
+single-process learner fed every trial's decisions in trial order, gathered on tables at most
+``max_staleness`` trials old; with ``max_staleness=0`` (and with ``--workers 0``) it is this run exactly,
+tables and metrics (but ``wall_s``). The per-trial scalars and images above are logged by the driver
+(:class:`GateTrialLog`, whose windows travel in checkpoints); ``tables.mas`` and ``modules.mas`` have the
+single-process format, so ``mas eval RUN_DIR`` works on either.
 """
 
 from __future__ import annotations
@@ -84,7 +97,8 @@ import mas
 from mas.circulation import circulate
 from mas.estimation import FeatureBins, ObsLayout, Scene, pass_features, receive_features, shot_features
 from mas.gate import Binarizer, Gate
-from trainers.config import AlgoConfig, ExperimentConfig
+from trainers.config import AlgoConfig, ConfigError, ExperimentConfig
+from trainers.distributed.program import Local, Program, TrialLog
 from trainers.games import make_env
 from trainers.registry import RunContext, register_algo
 from trainers.tabular import episode_seed
@@ -301,12 +315,14 @@ class GateTeam:
 
 
 def play(env, team: GateTeam, seed: int, rng, epsilon: float, learn: bool, frames_out: list | None = None,
-         timing: dict | None = None) -> dict:
-    """One episode; returns its record (without ``trial``)."""
+         timing: dict | None = None, decisions_out: list | None = None, trial: int | None = None) -> dict:
+    """One episode; returns its record (without ``trial``). ``decisions_out`` (if given) is extended with
+    the episode's decisions ``(agent, s, a, r, tau, done)``, what ``GateTeam.learn_episode`` takes.
+    ``trial`` sets the env's trial counter (its ``infos`` and the image caption; the play is the same)."""
     clock = time.perf_counter
     dt = env.world.params.frame_dt
     t0 = clock()
-    obs, infos = env.reset(seed=seed)
+    obs, infos = env.reset(seed=seed, options=None if trial is None else {"trial": trial})
     env_s = clock() - t0
     learn_s = 0.0
     if frames_out is not None:  # a top view every 10 physics frames (World.on_frame; the world is new after reset)
@@ -338,6 +354,8 @@ def play(env, team: GateTeam, seed: int, rng, epsilon: float, learn: bool, frame
     if frames_out is not None:
         frames_out.append(env.render())
         env.world.on_frame = None
+    if decisions_out is not None:
+        decisions_out.extend(decisions)
     if learn:
         t0 = clock()
         team.learn_episode(decisions)
@@ -365,46 +383,146 @@ def episode_image(frames: list, max_frames: int = 12, columns: int = 4, scale: i
 
 
 
+def make_team(algo: GateAlgoConfig, env, snapshot: dict) -> GateTeam:
+    """The five attackers of ``env`` with gates of ``algo`` over the behaviour modules ``snapshot``."""
+    agents = [a for a in env.possible_agents if a.startswith("offense_")]
+    return GateTeam(algo, Behaviours(snapshot, ObsLayout(env.observation_names(agents[0]))), agents)
+
+
 def build(config: ExperimentConfig, log=None, render: bool = False):
     snap, path, trained = load_or_pretrain(config, log=log)
     env = make_env(config.game, **({"render_mode": "rgb_array"} if render else {}))
-    agents = [a for a in env.possible_agents if a.startswith("offense_")]
-    behaviours = Behaviours(snap, ObsLayout(env.observation_names(agents[0])))
-    return env, GateTeam(config.algo, behaviours, agents), snap, path, trained
+    return env, make_team(config.algo, env, snap), snap, path, trained
+
+
+def wants_images(config: ExperimentConfig) -> bool:
+    """Whether trials are rendered for ``train/episode`` (every ``image_every`` trials, TensorBoard on)."""
+    return config.algo.image_every > 0 and config.logging.tensorboard
+
+
+class GatePlayer(Local):
+    """One team playing trials as the single-process run does: trial k from env seed
+    ``episode_seed(seed, k)``, action noise from ``default_rng((seed, k, GATE_STREAM))`` (its own stream,
+    so who plays it does not matter), learning (``learn_episode``) after each episode.
+
+    ``play`` returns ``(k, record, {"decisions": [...], "image": HxWx3 uint8 | None})``; an image every
+    ``image_every`` trials when ``images`` (its env renders ``rgb_array``)."""
+
+    def __init__(self, config: ExperimentConfig, env, snapshot: dict, images: bool = False):
+        self.config = config
+        self.team = make_team(config.algo, env, snapshot)
+        self.images = images
+
+    def play(self, env, trial: int) -> tuple:
+        algo = self.config.algo
+        start = time.perf_counter()
+        rng = np.random.default_rng((self.config.seed, trial, GATE_STREAM))
+        shots = [] if self.images and trial % algo.image_every == 0 else None
+        decisions: list[tuple] = []
+        rec = play(env, self.team, episode_seed(self.config.seed, trial), rng, algo.epsilon, learn=True,
+                   frames_out=shots, decisions_out=decisions, trial=trial)
+        rec = {"trial": trial, **rec, "epsilon": algo.epsilon, "wall_s": time.perf_counter() - start}
+        return trial, rec, {"decisions": decisions, "image": episode_image(shots) if shots else None}
+
+    def export(self) -> dict:
+        return self.team.team
+
+    def load(self, tables: dict) -> None:
+        self.team.load(tables)
+
+
+class GateTrialLog(TrialLog):
+    """``train/{success,failure,draw}_rate`` and ``train/action_freq/<behaviour>`` over the last
+    ``algo.window`` trials, and the ``train/episode`` image of a trial that has one."""
+
+    def __init__(self, algo: GateAlgoConfig):
+        self.recent: deque[str] = deque(maxlen=algo.window)
+        self.recent_actions: deque[list[int]] = deque(maxlen=algo.window)
+
+    def log(self, logger, trial: int, record: dict, experience) -> None:
+        self.recent.append(record["outcome"])
+        self.recent_actions.append([record["actions"][n] for n in ACTIONS])
+        for o in ("success", "failure", "draw"):
+            logger.scalar(f"train/{o}_rate", self.rate(o), trial)
+        tot = np.sum(self.recent_actions, axis=0)
+        for n, c in zip(ACTIONS, tot):
+            logger.scalar(f"train/action_freq/{n}", c / max(1, tot.sum()), trial)
+        if experience is not None and experience.get("image") is not None:
+            logger.image("train/episode", experience["image"], trial)
+
+    def rate(self, outcome: str) -> float:
+        return self.recent.count(outcome) / max(1, len(self.recent))
+
+    def state(self) -> dict:
+        return {"recent": list(self.recent), "actions": [list(a) for a in self.recent_actions]}
+
+    def restore(self, state) -> None:
+        if state:
+            self.recent.extend(state["recent"])
+            self.recent_actions.extend(state["actions"])
+
+
+class GateProgram(Program):
+    """``algo: gate`` on the distributed runner (see the module docstring, "Distributed")."""
+
+    def setup(self, config: ExperimentConfig, run_dir) -> dict:
+        """The behaviour modules: the run folder's ``modules.mas`` when resuming, else the cache's
+        (pretrained first if absent), copied into the run folder."""
+        log = lambda m: print(m, file=sys.stderr)  # noqa: E731
+        own = Path(run_dir) / MODULES
+        if own.is_file():
+            try:
+                snap = mas.load(own)
+            except mas.CorruptSnapshotError as err:
+                raise ConfigError(f"{own}: {err}") from None
+            if snap.get("key") != pretrain_key(config):
+                raise ConfigError(f"{own}: modules of another pretrain config or feature version "
+                                  f"(key {snap.get('key')}, this config's is {pretrain_key(config)})")
+            log(f"gate: modules loaded from {own}")
+            return snap
+        snap, path, trained = load_or_pretrain(config, log=log)
+        log(f"gate: modules {'pretrained into' if trained else 'loaded from'} {path}")
+        mas.save(snap, own)
+        return snap
+
+    def make_env(self, config: ExperimentConfig, *, playing: bool):
+        return make_env(config.game, **({"render_mode": "rgb_array"} if playing and wants_images(config) else {}))
+
+    def master(self, config: ExperimentConfig, env, shared: dict) -> GatePlayer:
+        return GatePlayer(config, env, shared)  # its team's table is the master's; it never plays
+
+    def apply(self, master: GatePlayer, experience: dict) -> None:
+        master.team.learn_episode(experience["decisions"])
+
+    def player(self, config: ExperimentConfig, env, shared: dict) -> GatePlayer:
+        return GatePlayer(config, env, shared, images=wants_images(config))
+
+    def trial_log(self, config: ExperimentConfig) -> GateTrialLog:
+        return GateTrialLog(config.algo)
+
+    def save(self, run_dir, config: ExperimentConfig, tables: dict, shared: dict) -> None:
+        mas.save({"kind": "GateRun", "gate": tables, "modules_key": shared.get("key")}, Path(run_dir) / TABLES)
+
+
+GATE = GateProgram()
 
 
 def run(config: ExperimentConfig, ctx: RunContext) -> None:
-    algo = config.algo
-    log = lambda m: print(m, file=sys.stderr)  # noqa: E731
-    images = algo.image_every > 0 and (hasattr(ctx.logger, "image") or getattr(ctx.logger, "_writer", None) is not None)
-    env, team, snap, path, trained = build(config, log=log, render=images)
-    log(f"gate: modules {'pretrained into' if trained else 'loaded from'} {path}")
-    mas.save(snap, ctx.run_dir / MODULES)
-    recent: deque[str] = deque(maxlen=algo.window)
-    recent_actions: deque[list[int]] = deque(maxlen=algo.window)
+    """The single-process run (what ``mas reproduce`` calls; ``mas train --workers 0`` is it, checkpointed)."""
+    snap = GATE.setup(config, ctx.run_dir)
+    env = GATE.make_env(config, playing=True)
+    player, trial_log = GATE.player(config, env, snap), GATE.trial_log(config)
     try:
         with tqdm(total=config.trials, desc="5-on-4 gate", unit="trial", disable=None) as bar:
             for k in range(config.trials):
-                start = time.perf_counter()
-                rng = np.random.default_rng((config.seed, k, GATE_STREAM))
-                shots = [] if images and k % algo.image_every == 0 else None
-                rec = play(env, team, episode_seed(config.seed, k), rng, algo.epsilon, learn=True, frames_out=shots)
-                rec = {"trial": k, **rec, "epsilon": algo.epsilon, "wall_s": time.perf_counter() - start}
+                trial, rec, experience = player.play(env, k)
                 ctx.logger.write(rec)
-                recent.append(rec["outcome"])
-                recent_actions.append([rec["actions"][n] for n in ACTIONS])
-                for o in ("success", "failure", "draw"):
-                    ctx.logger.scalar(f"train/{o}_rate", recent.count(o) / len(recent), k)
-                tot = np.sum(recent_actions, axis=0)
-                for n, c in zip(ACTIONS, tot):
-                    ctx.logger.scalar(f"train/action_freq/{n}", c / max(1, tot.sum()), k)
-                if shots:
-                    ctx.logger.image("train/episode", episode_image(shots), k)
+                trial_log.log(ctx.logger, trial, rec, experience)
                 bar.update()
-                bar.set_postfix(success=f"{recent.count('success') / len(recent):.0%}")
+                bar.set_postfix(success=f"{trial_log.rate('success'):.0%}")
     finally:
         env.close()
-    mas.save({"kind": "GateRun", "gate": team.team, "modules_key": snap.get("key")}, ctx.run_dir / TABLES)
+    GATE.save(ctx.run_dir, config, player.export(), snap)
 
 
 def evaluate(config: ExperimentConfig, run_dir, *, trials: int, epsilon: float, restrict: dict, seed: int) -> dict:
@@ -417,8 +535,7 @@ def evaluate(config: ExperimentConfig, run_dir, *, trials: int, epsilon: float, 
     snap = mas.load(run_dir / MODULES)
     env = make_env(config.game)
     try:
-        agents = [a for a in env.possible_agents if a.startswith("offense_")]
-        team = GateTeam(config.algo, Behaviours(snap, ObsLayout(env.observation_names(agents[0]))), agents)
+        team = make_team(config.algo, env, snap)
         team.load(tables["gate"])
         out = []
         for k in range(trials):
@@ -430,4 +547,4 @@ def evaluate(config: ExperimentConfig, run_dir, *, trials: int, epsilon: float, 
     return {"trials": out}
 
 
-register_algo("gate", GateAlgoConfig, run, evaluate=evaluate)
+register_algo("gate", GateAlgoConfig, run, evaluate=evaluate, distributed=GATE)

@@ -15,6 +15,8 @@ prediction error (1 - P(s'|s,a) under the module that acted).
 
 ``evaluate`` (``mas eval``) loads ``tables.mas``, turns learning off, applies the per-agent module
 restriction and plays evaluation trials (see ``trainers.evaluate``).
+
+Distributed (``mas train --workers N``): :data:`trainers.distributed.program.MODULAR`.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from tqdm import tqdm
 
 import mas
 from trainers.config import AlgoConfig, ConfigError, ExperimentConfig
+from trainers.distributed.program import MODULAR
 from trainers.evaluate import EVAL_STREAM, check_restrict, eval_episode_seed, opponent_labels
 from trainers.games import make_env
 from trainers.registry import RunContext, register_algo
@@ -64,6 +67,11 @@ def record(trial: int, stats, side_key: str = "side") -> dict:
     return rec
 
 
+def save_tables(run_dir, config: ExperimentConfig, learners: dict) -> None:
+    """``tables.mas`` of a finished run (single-process or distributed): what ``evaluate`` reads."""
+    mas.save({"learners": learners, "trials": config.trials}, Path(run_dir) / TABLES)
+
+
 def run(config: ExperimentConfig, ctx: RunContext) -> None:
     env = make_env(config.game)
     team = TabularTeam(env, config.algo.learners, config.seed)
@@ -78,7 +86,7 @@ def run(config: ExperimentConfig, ctx: RunContext) -> None:
                 bar.update()
                 bar.set_postfix(success_50=f"{ctx.logger.recent_rate():.0%}")
         ctx.logger.scalar("perf/learner_fraction", learner_s / max(env_s, 1e-9), config.trials)
-        mas.save({"learners": team.export(), "trials": config.trials}, Path(ctx.run_dir) / TABLES)
+        save_tables(ctx.run_dir, config, team.export())
     finally:
         env.close()
 
@@ -119,4 +127,4 @@ def evaluate(config: ExperimentConfig, run_dir, *, trials: int, epsilon: float, 
     return {"trials": out, "n_modules": n_modules}
 
 
-register_algo("modular", ModularAlgoConfig, run, check, evaluate)
+register_algo("modular", ModularAlgoConfig, run, check, evaluate, distributed=MODULAR)
