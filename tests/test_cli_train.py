@@ -211,3 +211,20 @@ def test_ray_flags_for_a_one_process_algorithm_exit_2_before_a_run_folder(in_tmp
     code, err = run_main(["train", PASS, "--workers", "2", "--run-dir", "r"], capsys)
     assert code == 2 and "'random' runs in one process only" in err
     assert not (in_tmp / "r").exists()
+
+
+def test_plain_train_of_a_learning_algorithm_runs_on_an_embedded_local_ray(tmp_path, capsys):
+    """No --workers / --address: the README's default, a local Ray with one worker per core of this machine."""
+    import os
+
+    import ray
+
+    assert not ray.is_initialized()
+    fig7 = str(ROOT / "configs" / "pass3on1_multi_schedule.yaml")
+    main(["train", fig7, "--run-dir", str(tmp_path / "run"), "--batch", "2", "--set", "trials=4",
+          "--set", "logging.tensorboard=false"])
+    err = capsys.readouterr().err
+    assert f"mas train: ray, {os.cpu_count()} workers" in err
+    assert not ray.is_initialized()  # the run started its Ray and shut it down
+    lines = (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()
+    assert [json.loads(line)["trial"] for line in lines] == [0, 1, 2, 3]

@@ -58,9 +58,12 @@ def train_in_process(run: Path, trials: int, options: Options) -> dict:
 
 
 def test_workers0_is_exactly_the_single_process_run(tmp_path):
-    from trainers.cli import main
+    from trainers.registry import get_algo
 
-    main(["train", CFG, "--run-dir", str(tmp_path / "single"), "--set", "trials=16", *sum((["--set", s] for s in TINY), [])])
+    config = load_config(CFG, ["trials=16", *TINY])  # the algorithm's own run (what mas reproduce calls)
+    make_run_dir(config, tmp_path / "single")
+    with MetricsLogger(tmp_path / "single", tensorboard=False) as logger:
+        get_algo("modular").run(config, RunContext(tmp_path / "single", logger))
     train_in_process(tmp_path / "dist", 16, Options(workers=0, checkpoint_every=0))
     assert records(tmp_path / "dist") == records(tmp_path / "single")
     assert same(mas.load(tmp_path / "dist" / "tables.mas"), mas.load(tmp_path / "single" / "tables.mas"))
@@ -68,9 +71,9 @@ def test_workers0_is_exactly_the_single_process_run(tmp_path):
 
 
 def test_master_replay_reproduces_the_worker_tables():
-    """The learner applying a worker's transitions to the tables the worker started from ends in the
-    worker's own end state (the merge loses nothing and adds nothing)."""
-    config = load_config(CFG, ["trials=8", *TINY])
+    """Where no module can be assigned, the learner applying a worker's transitions to the tables the
+    worker started from ends in the worker's own end state (the merge loses nothing and adds nothing)."""
+    config = load_config(CFG, ["trials=8", *TINY, "algo.learners.passer_0.max_modules=1"])
     worker = Worker(config.model_dump(mode="json"))
     try:
         master = TabularTeam(worker.env, config.algo.learners, config.seed)
@@ -84,6 +87,28 @@ def test_master_replay_reproduces_the_worker_tables():
         again = worker.run_batch([0, 1, 2, 3, 4, 5], 0, start)  # a re-run batch gives the same results
         assert [r[1]["outcome"] for r in again["results"]] == [r[1]["outcome"] for r in out["results"]]
         assert same([r[2] for r in again["results"]], [r[2] for r in out["results"]])
+    finally:
+        worker.close()
+
+
+def test_module_assignment_is_the_learners():
+    """A worker's copy learns but assigns no module (its tables lack the other workers' latest trials,
+    which look like a new situation); the master, replaying every trial in order, does: here the
+    schedule switches sides after 6 trials and the master assigns a second module during the batch
+    that the worker played with one. The worker's next batch starts from the master's two."""
+    config = load_config(CFG, ["trials=8", *TINY])
+    worker = Worker(config.model_dump(mode="json"))
+    try:
+        master = TabularTeam(worker.env, config.algo.learners, config.seed)
+        out = worker.run_batch([0, 1, 2, 3, 4, 5, 6, 7], 0, master.export())
+        assert {r[1]["passer_0"]["n_modules"] for r in out["results"]} == {1}
+        for _trial, _rec, transitions in out["results"]:
+            apply_trial(master, transitions)
+        assert master.agents["passer_0"].n_modules == 2
+        assert worker.team.team.agents["passer_0"].n_modules == 1
+        worker.team.load(master.export())
+        agent = worker.team.team.agents["passer_0"]
+        assert agent.n_modules == 2 and agent.assign_modules is False
     finally:
         worker.close()
 
@@ -178,3 +203,8 @@ def test_options_are_validated():
             Options(**bad)
     assert Options(batch=4).lag(3) == 2 and Options(batch=4, max_staleness=5).lag(3) == 1
     assert Options(batch=4, max_staleness=0).lag(8) == 0
+    # defaults: staleness 8 trials (workers - 1 where more are needed to keep every worker busy), and
+    # the largest batch up to 8 within it; 0 with one worker
+    assert [Options().schedule(n) for n in (1, 2, 3, 4, 8, 9, 64)] == [
+        (8, 0), (8, 8), (4, 8), (2, 8), (1, 8), (1, 8), (1, 63)]
+    assert Options(max_staleness=4).schedule(3) == (2, 4) and Options(max_staleness=0).schedule(4) == (1, 0)

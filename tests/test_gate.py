@@ -176,7 +176,7 @@ def short_run(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("gate")
     sets = ["trials=30", "algo.pretrain.trials=40", f"algo.pretrain.cache={tmp / 'cache'}", "algo.image_every=15",
             "logging.tensorboard=true"]
-    argv = ["train", str(ROOT / "configs" / "offense5on4.yaml"), "--run-dir", str(tmp / "run")]
+    argv = ["train", str(ROOT / "configs" / "offense5on4.yaml"), "--run-dir", str(tmp / "run"), "--workers", "0"]
     for s in sets:
         argv += ["--set", s]
     main(argv)

@@ -84,8 +84,9 @@ def test_worker_invariance_tiny(tmp_path):
     overrides = ["trials=8", "game.options.schedule_stage=3", "logging.tensorboard=false"]
     res = invariance.run(out, seeds=2, overrides=overrides, worker_counts=(0, 1, 2), batch=2)
     assert not ray.is_initialized()  # it started its Ray and shut it down
-    assert res["workers"] == [0, 1, 2] and res["batch"] == 2 and res["trials"] == 8
-    assert {n: d["max_staleness"] for n, d in res["runs"].items()} == {"0": 0, "1": 0, "2": 2}
+    assert res["workers"] == [0, 1, 2] and res["trials"] == 8
+    assert {n: (d["batch"], d["max_staleness"]) for n, d in res["runs"].items()} == {
+        "0": (None, 0), "1": (2, 0), "2": (2, 2)}
     for data in res["runs"].values():
         assert len(data["success_rate"]) == 2 and all(len(c) == 8 for c in data["success_rate"])
     assert set(res["checks"]) == {f"{n}_{k}_within_noise" for n in ("1", "2")
@@ -96,7 +97,7 @@ def test_worker_invariance_tiny(tmp_path):
     strip = lambda recs: [{k: v for k, v in r.items() if k != "wall_s"} for r in recs]  # noqa: E731
     assert strip(one[:2]) == strip(two[:2])  # the first batch: the same start tables and per-trial streams
     assert (out / "workers.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert "| 2 | 2 |" in (out / "workers.md").read_text()
+    assert "| 2 | 2 | 2 |" in (out / "workers.md").read_text()
 
 
 def test_worker_invariance_tolerance():

@@ -2,10 +2,12 @@
 and ``--resume``.
 
 ``add_arguments(parser)`` adds ``--workers/--address/--resume/--batch/--max-staleness/--checkpoint-every/
---max-restarts`` to the ``train`` sub-parser. A run goes to :func:`trainers.distributed.learner.run` when
-its algorithm is ``modular`` and ``--workers``, ``--address`` or ``--resume`` is given; without them
-``mas train`` keeps the algorithm's own single-process ``run`` (what ``mas reproduce`` and the
-experiments' tests use).
+--max-restarts`` to the ``train`` sub-parser. Every run of an algorithm in ``DISTRIBUTED_ALGOS`` goes to
+:func:`trainers.distributed.learner.run`: with no flag it starts an embedded local Ray with one worker
+per core of this machine; ``--workers 0`` keeps it in this process without Ray (checkpoints and
+``--resume`` included); ``--address`` joins a cluster. An algorithm outside that list (``random``: it
+learns nothing, so there is nothing to circulate) runs its own single-process ``run`` and refuses the
+Ray flags. ``mas reproduce`` calls the algorithms' single-process ``run`` directly, one run per process.
 """
 
 from __future__ import annotations
@@ -30,14 +32,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     from trainers.cli import positive_int  # one definition of the flag types; cli.py is loaded by now
 
     p.add_argument("--workers", type=_nonneg_int, metavar="N",
-                   help="Ray workers (0: in this process, no Ray; with --address and no N: one per cluster CPU)")
+                   help="Ray workers (default: one per core of the embedded local Ray, or per cluster CPU with "
+                   "--address; 0: in this process, no Ray)")
     p.add_argument("--address", metavar="ADDR", help="Ray cluster to join: auto | HOST:PORT "
-                   "(default with --workers N: start a local Ray with this machine's cores)")
+                   "(default: start an embedded local Ray with this machine's cores)")
     p.add_argument("--resume", metavar="RUN_DIR", help="continue RUN_DIR from its newest checkpoint to the "
                    "configured total (its config.yaml; give no CONFIG)")
-    p.add_argument("--batch", type=positive_int, metavar="B", help="trials per remote call (8)")
+    p.add_argument("--batch", type=positive_int, metavar="B", help="trials per remote call (default: the "
+                   "largest up to 8 that keeps every worker busy within the staleness bound)")
     p.add_argument("--max-staleness", type=_nonneg_int, metavar="S", help="most earlier trials a trial's "
-                   "tables may lack (default: (workers - 1) * batch)")
+                   "tables may lack (default: 8, or workers - 1 if larger; (workers - 1) * B with --batch B)")
     p.add_argument("--checkpoint-every", type=_nonneg_int, metavar="K",
                    help="trials between checkpoints (100; 0: only the final one)")
     p.add_argument("--max-restarts", type=_nonneg_int, metavar="R",
@@ -91,9 +95,8 @@ def check_supported(config, args: argparse.Namespace) -> None:
 
 
 def handles(config, args: argparse.Namespace) -> bool:
-    """Whether ``mas train`` gives this run to the distributed runner."""
-    return config.algo.name in DISTRIBUTED_ALGOS and (
-        args.resume is not None or args.workers is not None or args.address is not None)
+    """Whether ``mas train`` gives this run to the distributed runner (Ray by default, see the module doc)."""
+    return config.algo.name in DISTRIBUTED_ALGOS
 
 
 def run(config, ctx, args: argparse.Namespace) -> dict:

@@ -24,9 +24,17 @@ Schedule (deterministic, independent of timing and of how many workers there are
   program's per-trial logging follow in the same order;
 - so a trial is played on tables that lack at most ``lag * batch <= max_staleness`` earlier trials
   (its *staleness*, logged as ``perf/staleness``): the bound is enforced by not dispatching batch ``j``
-  before batch ``j - lag`` is merged, i.e. at most ``lag + 1`` batches are in flight. The default
-  ``max_staleness = (workers - 1) * batch`` keeps every worker busy; ``max_staleness=0`` is the
-  sequential schedule (one batch at a time).
+  before batch ``j - lag`` is merged, i.e. at most ``lag + 1`` batches are in flight;
+  ``max_staleness=0`` is the sequential schedule (one batch at a time).
+- Defaults (:meth:`Options.schedule`): staleness first, because stale tables slow this kind of
+  learner (a success feeds back into the policy only once it is merged): ``max_staleness`` is 8 trials,
+  or ``workers - 1`` where more workers need that many trials in flight to be busy (0 with one worker),
+  and ``batch`` the largest (at most 8) that still keeps every worker busy, ``max_staleness // (workers
+  - 1)``: 8 trials per call on 2 workers, 2 on 4, 1 from 8 workers on. ``mas reproduce workers`` shows
+  the Fig. 7 curve on 0, 1, 2 and 4 workers within noise of each other with these defaults; at the
+  old default (staleness ``(workers - 1) * 8``, 24 trials on 4 workers) stage-1 success fell from 67 %
+  to 24 %. A given ``--batch`` with no ``--max-staleness`` keeps every worker busy:
+  ``max_staleness = (workers - 1) * batch``.
 - Each trial's action noise comes from its own stream (modular: ``trial_rng(seed, k)``, gate:
   ``(seed, k, GATE_STREAM)``, its single-process run's). Together with the fixed schedule this makes a
   Ray run a deterministic function of (config, batch, max_staleness): the same tables and metrics (but
@@ -61,14 +69,18 @@ from trainers.distributed import checkpoint as ckpt
 from trainers.distributed.program import program_for
 
 
+DEFAULT_BATCH = 8       # trials per remote call at most, by default
+DEFAULT_STALENESS = 8   # trials a trial's tables may lack, by default (more only where workers need it)
+
+
 @dataclass
 class Options:
     """How a run is distributed (``mas train --workers/--address/--batch/--max-staleness/...``)."""
 
     workers: Optional[int] = None        # 0: in the driver, no Ray; None: one Ray worker per CPU
     address: Optional[str] = None        # None: embedded local Ray; "auto" | "HOST:PORT": join a cluster
-    batch: int = 8                       # trials per remote call
-    max_staleness: Optional[int] = None  # trials; None: (workers - 1) * batch
+    batch: Optional[int] = None          # trials per remote call; None: see schedule()
+    max_staleness: Optional[int] = None  # trials; None: see schedule()
     checkpoint_every: int = 100          # trials between checkpoints (0: none but the final one)
     keep: int = 2                        # checkpoints kept
     max_restarts: int = 3                # restarts per worker before the run fails
@@ -76,16 +88,26 @@ class Options:
     def __post_init__(self):
         if self.workers is not None and self.workers < 0:
             raise ConfigError(f"--workers: must be >= 0, got {self.workers}")
-        if self.batch < 1:
+        if self.batch is not None and self.batch < 1:
             raise ConfigError(f"--batch: must be >= 1, got {self.batch}")
         if self.max_staleness is not None and self.max_staleness < 0:
             raise ConfigError(f"--max-staleness: must be >= 0, got {self.max_staleness}")
         if self.checkpoint_every < 0 or self.keep < 1 or self.max_restarts < 0:
             raise ConfigError("--checkpoint-every >= 0, keep >= 1, max_restarts >= 0 needed")
 
+    def schedule(self, workers: int) -> tuple[int, int]:
+        """``(batch, max_staleness)`` on ``workers`` workers, the defaults filled in (module docstring)."""
+        busy = max(workers - 1, 0)  # batches beyond the oldest unmerged one that keep every worker busy
+        if self.batch is not None:
+            return self.batch, busy * self.batch if self.max_staleness is None else self.max_staleness
+        staleness = max(busy, min(DEFAULT_STALENESS, busy * DEFAULT_BATCH)) if self.max_staleness is None \
+            else self.max_staleness
+        batch = DEFAULT_BATCH if busy == 0 else min(DEFAULT_BATCH, max(1, staleness // busy))
+        return batch, staleness
+
     def lag(self, workers: int) -> int:
-        staleness = (workers - 1) * self.batch if self.max_staleness is None else self.max_staleness
-        return staleness // self.batch
+        batch, staleness = self.schedule(workers)
+        return staleness // batch
 
 
 def run(config, ctx, options: Options | None = None) -> dict[str, Any]:
@@ -238,8 +260,8 @@ def _run_ray(config, ctx, options: Options, state, start: int, program, shared, 
             cpus = int(ray.cluster_resources().get("CPU", 1))
         if n_workers > cpus:
             raise ConfigError(f"--workers {n_workers}: the Ray cluster has only {cpus} CPUs")
+        B, _staleness = options.schedule(n_workers)
         lag = options.lag(n_workers)
-        B = options.batch
         master = program.master(config, env, shared)  # the master tables (never plays)
         if state is not None:
             master.load(state["learners"])

@@ -150,6 +150,7 @@ class RecordingTeam:
         self.log = {name: [] for name in self.team.agents}
         for name, agent in self.team.agents.items():
             agent.observe = _recorder(agent, self.log[name])
+            agent.assign_modules = False  # the learner assigns modules, on the complete experience
 
     def load(self, snapshot: dict) -> None:
         self.team.load(snapshot)

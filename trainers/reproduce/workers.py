@@ -4,20 +4,21 @@
 (Fig. 7's multi-module curve; ``--config`` picks another) for seeds ``0..K-1`` with
 
 * ``--workers 0`` — the single-process run in the driver, no Ray (the baseline);
-* ``--workers 1`` — one Ray worker (``max_staleness`` defaults to ``(workers - 1) * batch = 0``: the
-  sequential schedule; it differs from ``--workers 0`` only in drawing each trial's action noise from
-  its own stream, see :func:`trainers.distributed.program.trial_rng`);
-* ``--workers 2`` and ``--workers 4`` — the default staleness bound (``(N - 1) * batch`` trials: every
-  worker busy), so trials are played on tables that lack up to that many earlier trials.
+* ``--workers 1`` — one Ray worker (the default ``max_staleness`` is 0 there: the sequential schedule;
+  it differs from ``--workers 0`` in drawing each trial's action noise from its own stream, see
+  :func:`trainers.distributed.program.trial_rng`, and in leaving module assignment to the learner);
+* ``--workers 2`` and ``--workers 4`` — the default schedule (:meth:`trainers.distributed.Options.schedule`:
+  staleness 8 trials, batch 8 on 2 workers and 2 on 4), so trials are played on tables that lack up to
+  8 earlier trials. ``batch=B`` runs every count at ``--batch B`` instead (staleness ``(N - 1) * B``).
 
 All runs share one embedded Ray (``num_cpus`` = the largest worker count: four workers share this
 machine's cores, which costs time, not results). Writes into ``DIR``:
 
 * ``results.json``::
 
-    {"experiment": "workers", "config": "configs/...", "workers": [0, 1, 2, 4], "batch": 8, "window": 50,
+    {"experiment": "workers", "config": "configs/...", "workers": [0, 1, 2, 4], "window": 50,
      "runs": {"0": {"success_rate": [[...per trial...] per seed], "stages": {...mean over seeds...},
-                    "stages_per_seed": [...], "max_staleness": 0}, "1": ..., ...},
+                    "stages_per_seed": [...], "batch": null, "max_staleness": 0}, "1": ..., ...},
      "checks": {"<N>_<stage>_within_noise": true, ...}}
 
   with the stage statistics of :func:`trainers.reproduce.fig7.stage_stats`;
@@ -44,7 +45,7 @@ WORKER_COUNTS = (0, 1, 2, 4)
 DEFAULT_CONFIG = CONFIGS / "pass3on1_multi_schedule.yaml"
 
 
-def train(config, run_dir: Path, workers: int, batch: int) -> None:
+def train(config, run_dir: Path, workers: int, batch: int | None) -> None:
     """One run of ``config`` on ``workers`` workers into ``run_dir`` (skipped when already finished)."""
     from trainers import run_dir as rd
     from trainers.distributed import Options, run
@@ -61,7 +62,7 @@ def train(config, run_dir: Path, workers: int, batch: int) -> None:
 
 
 def run(out: Path, *, seeds: int, overrides: list[str], config_path: Path | None = None,
-        worker_counts=WORKER_COUNTS, batch: int = 8) -> dict:
+        worker_counts=WORKER_COUNTS, batch: int | None = None) -> dict:
     import ray
 
     config_path = Path(config_path or DEFAULT_CONFIG)
@@ -82,8 +83,10 @@ def run(out: Path, *, seeds: int, overrides: list[str], config_path: Path | None
     finally:
         if started and ray.is_initialized():
             ray.shutdown()
+    from trainers.distributed import Options
+
     results = {"experiment": "workers", "config": _display(config_path), "workers": list(worker_counts),
-               "batch": batch, "window": WINDOW, "trials": first.trials, "stage_boundaries": [stage, 2 * stage],
+               "window": WINDOW, "trials": first.trials, "stage_boundaries": [stage, 2 * stage],
                "runs": {}}
     for n in worker_counts:
         curves, stats = [], []
@@ -95,7 +98,7 @@ def run(out: Path, *, seeds: int, overrides: list[str], config_path: Path | None
             "success_rate": curves, "stages_per_seed": stats,
             "stages": {k: float(np.mean([s[k] for s in stats])) for k in stats[0]},
             "stages_sd": {k: float(np.std([s[k] for s in stats], ddof=1)) if seeds > 1 else 0.0 for k in stats[0]},
-            "max_staleness": max(n - 1, 0) * batch}
+            **dict(zip(("batch", "max_staleness"), Options(batch=batch).schedule(n) if n else (None, 0)))}
     results["checks"] = checks(results, seeds)
     write_json(out / "results.json", results)
     plot(results, out / "workers.png")
@@ -164,9 +167,9 @@ def markdown(results: dict) -> str:
     base = results["runs"].get("0")
     names = list(next(iter(results["runs"].values()))["stages"])
     lines = [f"# Worker-count invariance: {results['config']}", "",
-             f"Success in % (mean ± sd over seeds) per stage; batch {results['batch']} trials per remote call; "
+             "Success in % (mean ± sd over seeds) per stage; batch = trials per remote call; "
              "Δ = difference from the in-process run (--workers 0).", "",
-             "| workers | max staleness | " + " | ".join(names) + " |", "|---|---|" + "---|" * len(names)]
+             "| workers | batch | max staleness | " + " | ".join(names) + " |", "|---|---|---|" + "---|" * len(names)]
     for n, data in results["runs"].items():
         cells = []
         for k in names:
@@ -175,7 +178,7 @@ def markdown(results: dict) -> str:
             if base is not None and data is not base:
                 cell += f" (Δ {100 * (m - base['stages'][k]):+.1f})"
             cells.append(cell)
-        lines.append(f"| {n} | {data['max_staleness']} | " + " | ".join(cells) + " |")
+        lines.append(f"| {n} | {data['batch'] or '-'} | {data['max_staleness']} | " + " | ".join(cells) + " |")
     lines += ["", "Within noise (|Δ| <= max(5, 2 standard errors of the difference)):", ""]
     lines += [f"- {k}: {'yes' if v else 'NO'}" for k, v in results["checks"].items()]
     return "\n".join(lines) + "\n"
