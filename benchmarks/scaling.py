@@ -1,13 +1,16 @@
 """Scaling of distributed training (trainers.distributed) on this machine, and a projection to a cluster.
 
-Measures, in one run on the same config (the Fig. 7 multi-module 3-on-1 config, tensorboard off):
+Measures, in one run, for each config (default: the Fig. 7 multi-module 3-on-1 learner and the Fig. 13
+5-on-4 gate, tensorboard off):
 - episodes/s of the in-process run (``--workers 0``: the single-process baseline) and of 1 and 2 Ray
   workers (steady state: from the first merged batch to the end, so Ray and actor start-up are excluded);
 - Ray's per-call overhead (round trip of an empty actor method) and, per episode, the circulation
   (worker table load + master export/``ray.put``) and the master's merge (trial-order replay);
 - a projection of parallel efficiency at 8..256 workers from those costs, with the model printed.
 
-Run: ``python benchmarks/scaling.py [--trials 96] [--batch 16] [--rounds 3]`` (or ``mas bench scaling ...``).
+Run: ``python benchmarks/scaling.py [--trials 96] [--batch 16] [--rounds 3] [--config C ...]`` (or
+``mas bench scaling ...``). The gate's behaviour modules come from its pretrain cache (``runs/cache``
+under the checkout; pretrained there first if missing, which takes minutes).
 The three modes run in interleaved rounds and the best round of each counts (by frames/s).
 Colleagues' jobs share the cores: the 1-minute load average before and after is printed; compare
 ratios only within one run.
@@ -26,16 +29,24 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-CONFIG = ROOT / "configs" / "pass3on1_multi_schedule.yaml"
+CONFIGS = [ROOT / "configs" / "pass3on1_multi_schedule.yaml", ROOT / "configs" / "offense5on4.yaml"]
 
 
-def train(trials: int, options, seed: int = 0) -> dict:
+def load(config_path: Path, trials: int, seed: int = 0):
     from trainers.config import load_config
+
+    sets = [f"trials={trials}", f"seed={seed}", "logging.tensorboard=false"]
+    if "offense5on4" in config_path.name:  # the gate: the checkout's module cache, whatever the cwd
+        sets.append(f"algo.pretrain.cache={ROOT / 'runs' / 'cache'}")
+    return load_config(config_path, sets)
+
+
+def train(config_path: Path, trials: int, options, seed: int = 0) -> dict:
     from trainers.distributed import run
     from trainers.registry import RunContext
     from trainers.run_dir import MetricsLogger, make_run_dir
 
-    config = load_config(CONFIG, [f"trials={trials}", f"seed={seed}", "logging.tensorboard=false"])
+    config = load(config_path, trials, seed)
     with tempfile.TemporaryDirectory() as tmp:
         path = make_run_dir(config, Path(tmp) / "run")
         with MetricsLogger(path, tensorboard=False) as logger:
@@ -61,14 +72,16 @@ def steady_fps(out: dict) -> float:
     return sum(out["frames"][out["first_batch"]:]) / max(out["wall_s"] - out["first_merge_s"], 1e-9)
 
 
-def call_overhead(n: int = 300) -> float:
+def call_overhead(config_path: Path, n: int = 300) -> float:
     import ray
 
+    from trainers.distributed.program import program_for
     from trainers.distributed.workers import remote_worker_class
-    from trainers.config import load_config
 
-    config = load_config(CONFIG)
-    actor = remote_worker_class(0).remote(config.model_dump(mode="json"))
+    config = load(config_path, 1)
+    with tempfile.TemporaryDirectory() as tmp:
+        shared = program_for(config).setup(config, Path(tmp))
+    actor = remote_worker_class(0).remote(config.model_dump(mode="json"), ray.put(shared))
     ray.get(actor.ping.remote())
     t0 = time.perf_counter()
     for _ in range(n):  # sequential round trips on purpose: the latency of one call
@@ -86,31 +99,16 @@ def efficiency(n: int, t_ep: float, c_call: float, t_load: float, t_merge: float
     return min(worker_rate, 1.0 / t_merge) / (n / t_ep)
 
 
-def main(argv=None) -> dict:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--trials", type=int, default=96, help="trials per run")
-    ap.add_argument("--batch", type=int, default=16)
-    ap.add_argument("--rounds", type=int, default=3, help="interleaved rounds; the best of each mode counts")
-    ap.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
-    args = ap.parse_args(argv)
-
-    import ray
-
+def measure(config_path: Path, args) -> dict:
+    """The figures of one config (Ray is up)."""
     from trainers.distributed import Options
-    from trainers.distributed.learner import runtime_env
 
-    load_before = os.getloadavg()[0]
     runs: dict[str, list[dict]] = {"in_process": [], "ray_1": [], "ray_2": []}
-    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False, runtime_env=runtime_env())
-    try:
-        for _ in range(args.rounds):  # interleaved rounds, best of each: other jobs' load comes and goes
-            runs["in_process"].append(train(args.trials, Options(workers=0, checkpoint_every=0)))
-            runs["ray_1"].append(train(args.trials, Options(workers=1, batch=args.batch, checkpoint_every=0)))
-            runs["ray_2"].append(train(args.trials, Options(workers=2, batch=args.batch, checkpoint_every=0)))
-        c_call = call_overhead()
-    finally:
-        ray.shutdown()
-    load_after = os.getloadavg()[0]
+    for _ in range(args.rounds):  # interleaved rounds, best of each: other jobs' load comes and goes
+        runs["in_process"].append(train(config_path, args.trials, Options(workers=0, checkpoint_every=0)))
+        runs["ray_1"].append(train(config_path, args.trials, Options(workers=1, batch=args.batch, checkpoint_every=0)))
+        runs["ray_2"].append(train(config_path, args.trials, Options(workers=2, batch=args.batch, checkpoint_every=0)))
+    c_call = call_overhead(config_path)
     base, r1, r2 = (max(runs[k], key=steady_fps) for k in ("in_process", "ray_1", "ray_2"))
 
     eps = {"in_process": steady_eps(base), "ray_1": steady_eps(r1), "ray_2": steady_eps(r2)}
@@ -123,9 +121,8 @@ def main(argv=None) -> dict:
     t_circ_master = (r2["merge_s"] - r2["apply_s"]) / n_ep   # master export + ray.put, per episode
     t_merge = r2["merge_s"] / n_ep
     circulation = (t_load / args.batch + t_circ_master) / t_ep
-    out = {
-        "load_avg_1min": [round(load_before, 2), round(load_after, 2)], "trials": args.trials,
-        "rounds": args.rounds,
+    return {
+        "config": str(config_path.relative_to(ROOT)), "trials": args.trials, "rounds": args.rounds,
         "batch": args.batch, "episodes_per_s": {k: round(v, 2) for k, v in eps.items()},
         "speedup_2_vs_in_process": round(eps["ray_2"] / eps["in_process"], 3),
         "speedup_1_vs_in_process": round(eps["ray_1"] / eps["in_process"], 3),
@@ -142,8 +139,31 @@ def main(argv=None) -> dict:
         "merge_pct_of_episode": round(100 * t_merge / t_ep, 2),
         "projection": {n: round(efficiency(n, t_ep, c_call, t_load, t_merge, args.batch), 3)
                        for n in (8, 16, 32, 64, 128, 256)},
-        "projection_model": efficiency.__doc__.replace("\n    ", " "),
     }
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--trials", type=int, default=96, help="trials per run")
+    ap.add_argument("--batch", type=int, default=16)
+    ap.add_argument("--rounds", type=int, default=3, help="interleaved rounds; the best of each mode counts")
+    ap.add_argument("--config", action="append", type=Path, metavar="C",
+                    help="experiment config (repeatable; default: the Fig. 7 multi-module and the 5-on-4 gate)")
+    ap.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
+    args = ap.parse_args(argv)
+
+    import ray
+
+    from trainers.distributed.learner import runtime_env
+
+    load_before = os.getloadavg()[0]
+    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False, runtime_env=runtime_env())
+    try:
+        results = [measure(Path(c).resolve(), args) for c in (args.config or CONFIGS)]
+    finally:
+        ray.shutdown()
+    out = {"load_avg_1min": [round(load_before, 2), round(os.getloadavg()[0], 2)], "results": results,
+           "projection_model": efficiency.__doc__.replace("\n    ", " ")}
     print(json.dumps(out, indent=2))
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=2))

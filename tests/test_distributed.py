@@ -203,8 +203,8 @@ def test_options_are_validated():
             Options(**bad)
     assert Options(batch=4).lag(3) == 2 and Options(batch=4, max_staleness=5).lag(3) == 1
     assert Options(batch=4, max_staleness=0).lag(8) == 0
-    # defaults: staleness 8 trials (workers - 1 where more are needed to keep every worker busy), and
-    # the largest batch up to 8 within it; 0 with one worker
-    assert [Options().schedule(n) for n in (1, 2, 3, 4, 8, 9, 64)] == [
-        (8, 0), (8, 8), (4, 8), (2, 8), (1, 8), (1, 8), (1, 63)]
+    # defaults: batch 8 on 1-2 workers (staleness 0, 8), from 3 workers batch 1 and the least staleness
+    # that keeps every worker busy, workers - 1; a given bound takes the largest batch up to 8 within it
+    assert [Options().schedule(n) for n in (1, 2, 3, 4, 8, 64)] == [(8, 0), (8, 8), (1, 2), (1, 3), (1, 7), (1, 63)]
     assert Options(max_staleness=4).schedule(3) == (2, 4) and Options(max_staleness=0).schedule(4) == (1, 0)
+    assert Options(max_staleness=8).schedule(4) == (2, 8) and Options(max_staleness=5).schedule(1) == (8, 5)

@@ -38,10 +38,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "(default: start an embedded local Ray with this machine's cores)")
     p.add_argument("--resume", metavar="RUN_DIR", help="continue RUN_DIR from its newest checkpoint to the "
                    "configured total (its config.yaml; give no CONFIG)")
-    p.add_argument("--batch", type=positive_int, metavar="B", help="trials per remote call (default: the "
-                   "largest up to 8 that keeps every worker busy within the staleness bound)")
+    p.add_argument("--batch", type=positive_int, metavar="B", help="trials per remote call (default: 8 on "
+                   "1-2 workers, 1 from 3 on; with --max-staleness S: the largest up to 8 that keeps all busy)")
     p.add_argument("--max-staleness", type=_nonneg_int, metavar="S", help="most earlier trials a trial's "
-                   "tables may lack (default: 8, or workers - 1 if larger; (workers - 1) * B with --batch B)")
+                   "tables may lack (default: (workers - 1) * B; B = 8 on 1-2 workers, 1 from 3 on)")
     p.add_argument("--checkpoint-every", type=_nonneg_int, metavar="K",
                    help="trials between checkpoints (100; 0: only the final one)")
     p.add_argument("--max-restarts", type=_nonneg_int, metavar="R",

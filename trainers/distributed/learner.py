@@ -27,14 +27,17 @@ Schedule (deterministic, independent of timing and of how many workers there are
   before batch ``j - lag`` is merged, i.e. at most ``lag + 1`` batches are in flight;
   ``max_staleness=0`` is the sequential schedule (one batch at a time).
 - Defaults (:meth:`Options.schedule`): staleness first, because stale tables slow this kind of
-  learner (a success feeds back into the policy only once it is merged): ``max_staleness`` is 8 trials,
-  or ``workers - 1`` where more workers need that many trials in flight to be busy (0 with one worker),
-  and ``batch`` the largest (at most 8) that still keeps every worker busy, ``max_staleness // (workers
-  - 1)``: 8 trials per call on 2 workers, 2 on 4, 1 from 8 workers on. ``mas reproduce workers`` shows
-  the Fig. 7 curve on 0, 1, 2 and 4 workers within noise of each other with these defaults; at the
-  old default (staleness ``(workers - 1) * 8``, 24 trials on 4 workers) stage-1 success fell from 67 %
-  to 24 %. A given ``--batch`` with no ``--max-staleness`` keeps every worker busy:
-  ``max_staleness = (workers - 1) * batch``.
+  learner (a success feeds back into the policy only once it is merged, and the Fig. 7 learner then
+  explores more and assigns its second module too early): from 3 workers on, ``batch = 1`` and
+  ``max_staleness = workers - 1``, the least that keeps every worker busy (a trial lacks only the
+  trials in flight); with 1 or 2 workers ``batch = 8`` and ``max_staleness = (workers - 1) * 8``
+  (0 or 8), because a batch's own trials are learned locally and shipping the tables costs about as
+  much as a 3-on-1 episode (see ``benchmarks/scaling.py``). ``mas reproduce workers`` (Fig. 7
+  learner, 6 seeds): 1, 2 and 4 workers with these defaults within noise of the in-process run; 4
+  workers at batch 2 and staleness 8 were not (second module assigned before the side switch in 6
+  of 6 seeds, against 7 of 18 on 0-2 workers). A given ``--batch`` with no ``--max-staleness`` keeps
+  every worker busy: ``max_staleness = (workers - 1) * batch``; a given ``--max-staleness`` with no
+  ``--batch`` takes the largest batch up to 8 that does, ``max_staleness // (workers - 1)``.
 - Each trial's action noise comes from its own stream (modular: ``trial_rng(seed, k)``, gate:
   ``(seed, k, GATE_STREAM)``, its single-process run's). Together with the fixed schedule this makes a
   Ray run a deterministic function of (config, batch, max_staleness): the same tables and metrics (but
@@ -69,8 +72,7 @@ from trainers.distributed import checkpoint as ckpt
 from trainers.distributed.program import program_for
 
 
-DEFAULT_BATCH = 8       # trials per remote call at most, by default
-DEFAULT_STALENESS = 8   # trials a trial's tables may lack, by default (more only where workers need it)
+DEFAULT_BATCH = 8       # trials per remote call with 1 or 2 workers, and the most a derived batch takes
 
 
 @dataclass
@@ -100,10 +102,12 @@ class Options:
         busy = max(workers - 1, 0)  # batches beyond the oldest unmerged one that keep every worker busy
         if self.batch is not None:
             return self.batch, busy * self.batch if self.max_staleness is None else self.max_staleness
-        staleness = max(busy, min(DEFAULT_STALENESS, busy * DEFAULT_BATCH)) if self.max_staleness is None \
-            else self.max_staleness
-        batch = DEFAULT_BATCH if busy == 0 else min(DEFAULT_BATCH, max(1, staleness // busy))
-        return batch, staleness
+        if self.max_staleness is not None:
+            batch = DEFAULT_BATCH if busy == 0 else min(DEFAULT_BATCH, max(1, self.max_staleness // busy))
+            return batch, self.max_staleness
+        if busy <= 1:
+            return DEFAULT_BATCH, busy * DEFAULT_BATCH
+        return 1, busy
 
     def lag(self, workers: int) -> int:
         batch, staleness = self.schedule(workers)

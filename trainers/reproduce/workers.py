@@ -8,8 +8,9 @@
   it differs from ``--workers 0`` in drawing each trial's action noise from its own stream, see
   :func:`trainers.distributed.program.trial_rng`, and in leaving module assignment to the learner);
 * ``--workers 2`` and ``--workers 4`` — the default schedule (:meth:`trainers.distributed.Options.schedule`:
-  staleness 8 trials, batch 8 on 2 workers and 2 on 4), so trials are played on tables that lack up to
-  8 earlier trials. ``batch=B`` runs every count at ``--batch B`` instead (staleness ``(N - 1) * B``).
+  batch 8 and staleness 8 on 2 workers, batch 1 and staleness 3 on 4), so trials are played on tables
+  that lack up to that many earlier trials. ``batch=B`` runs every count at ``--batch B`` instead
+  (staleness ``(N - 1) * B``).
 
 All runs share one embedded Ray (``num_cpus`` = the largest worker count: four workers share this
 machine's cores, which costs time, not results). Writes into ``DIR``:
