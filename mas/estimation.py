@@ -94,7 +94,16 @@ def seg_dist(px: float, py: float, ax: float, ay: float, bx: float, by: float) -
 
 
 def _line_clearance(points, ax, ay, bx, by, cap: float = MAX_RANGE) -> float:
-    return min([seg_dist(x, y, ax, ay, bx, by) for x, y in points] + [cap])
+    """``min(seg_dist(p, a, b) for p in points)``, at most ``cap``; inlined: it runs ~80 times a decision."""
+    dx, dy = bx - ax, by - ay
+    L2 = dx * dx + dy * dy
+    hypot, best = math.hypot, cap
+    for px, py in points:
+        t = 0.0 if L2 <= 0.0 else max(0.0, min(1.0, ((px - ax) * dx + (py - ay) * dy) / L2))
+        d = hypot(px - ax - t * dx, py - ay - t * dy)
+        if d < best:
+            best = d
+    return best
 
 
 class Scene:
