@@ -5,8 +5,8 @@ It knows no algorithm: the algorithm's :class:`~trainers.distributed.program.Pro
 it, see :mod:`trainers.distributed.program`) builds the master and the workers' players, applies one
 trial's experience, logs per trial and writes ``tables.mas``; ``DISTRIBUTED_ALGOS`` (``modular``,
 ``gate``) have one. ``program.setup`` runs once in the driver before any trial (the gate: load or
-pretrain its behaviour modules, copy them into the run folder); its result is ``ray.put`` once and
-given to every worker actor at construction.
+pretrain its behaviour modules, copy them into the run folder); its result is given to every worker
+actor at construction (inlined when small, else ``ray.put`` once).
 
 Schedule (deterministic, independent of timing and of how many workers there are):
 
@@ -57,6 +57,7 @@ exactly once. Workers are managed here, not by ``ray.util.ActorPool`` (which dro
 from __future__ import annotations
 
 import os
+import pickle
 import sys
 import time
 import uuid
@@ -72,6 +73,7 @@ from trainers.distributed import checkpoint as ckpt
 from trainers.distributed.program import program_for
 
 
+INLINE_BYTES = 64 * 1024  # below Ray's 100 KB limit for arguments inlined into a task
 DEFAULT_BATCH = 8       # trials per remote call with 1 or 2 workers, and the most a derived batch takes
 
 
@@ -276,9 +278,10 @@ def _run_ray(config, ctx, options: Options, state, start: int, program, shared, 
         Actor = remote_worker_class(options.max_restarts)
         data = config.model_dump(mode="json")
         tag = uuid.uuid4().hex[:8]  # named actors: `ray list actors` shows them, tests find their pids
-        # Put once; each actor (a restarted one again) gets it at construction. Held here for the whole run:
-        # a restart re-fetches it (Ray warns once that restarts need such arguments kept, ray-project/ray#53727).
-        shared_ref = None if shared is None else ray.put(shared)
+        # Each actor (a restarted one again) gets it at construction. Small (the gate's modules: ~26 KB):
+        # by value, inlined in the actor's creation task; large: put once and held here for the whole run,
+        # as a restart re-fetches it (Ray then warns once that restarts need it kept, ray-project/ray#53727).
+        shared_ref = shared if shared is None or len(pickle.dumps(shared)) < INLINE_BYTES else ray.put(shared)
         actors = [Actor.options(name=f"mas-worker-{i}-{tag}").remote(data, shared_ref) for i in range(n_workers)]
         failures = [0] * n_workers
         suspect = [False] * n_workers

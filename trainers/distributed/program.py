@@ -6,8 +6,8 @@ know no algorithm. An algorithm that can be trained by them registers a :class:`
 up), which answers:
 
 - ``setup(config, run_dir)``: once, in the driver, before anything is played: what every worker needs
-  besides the config (``shared``; the gate: its pretrained behaviour modules). The learner ``ray.put`` s
-  it once and hands the reference to each worker actor's constructor (a restarted actor gets it again):
+  besides the config (``shared``; the gate: its pretrained behaviour modules). The learner hands it to
+  each worker actor's constructor, inlined when small, else ``ray.put`` once (a restarted actor gets it again):
   workers on other cluster nodes share no disk with the driver. It may write files the run folder needs.
 - ``make_env(config, playing=)``: the env of a player (``playing=True``) or of the master.
 - ``master(config, env, shared)``: the master tables, an object with ``export() -> tables`` (a plain
