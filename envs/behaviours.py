@@ -10,8 +10,14 @@ ball (or its kick target) while it moves, as the paper's macro actions do.
 from __future__ import annotations
 
 import math
+import struct
 
+import numpy as np
+
+from envs.kernels import gaze_commands
 from envs.world import BALL_FREE, BALL_HOLD, BALL_KICK, World
+
+_pack_into = struct.pack_into
 
 Command = tuple[float, float, float, int]
 
@@ -219,20 +225,13 @@ def pass_and_go(world: World, i: int, gx: float, gy: float, stop: float = 2.0) -
     return go_to(world, i, tx, ty, face_point(world, i, bx, by))
 
 
-def go_to_gazing(world: World, jobs: list[tuple[int, float, float]], out: list) -> None:
-    """`go_to` for many robots at once, each gazing at the ball: for every (i, tx, ty) in `jobs`,
-    `out[i]` = (xd, yd, wd) driving robot i to (tx, ty) at up to the speed limit. One loop with local
-    names: the scripted players of a game cost ~1 µs each per frame this way."""
-    s = world.s
-    _, bx, by = s[world.n_robots][:3]
-    vmax, tau, pi = world.params.max_speed, 2.0 * math.pi, math.pi
-    sqrt, cos, sin, atan2 = math.sqrt, math.cos, math.sin, math.atan2
-    for i, tx, ty in jobs:
-        th, x, y = s[i][:3]
-        ex, ey = tx - x, ty - y
-        d = sqrt(ex * ex + ey * ey)
-        if d > 1e-6:
-            k = min(vmax, POS_GAIN * d) / d
-            ex, ey = ex * k, ey * k
-        c, sn = cos(th), sin(th)
-        out[i] = (c * ex + sn * ey, -sn * ex + c * ey, TURN_GAIN * ((atan2(by - y, bx - x) - th + pi) % tau - pi))
+def go_to_gazing(world: World, jobs: list[float], out: np.ndarray) -> None:
+    """`go_to` for many robots at once, each gazing at the ball: `jobs` is flat, i, tx, ty, i, tx, ty,
+    ...; for each, `out[i]` = (xd, yd, wd) driving robot i to (tx, ty) at up to the speed limit. `out`
+    is an (n_robots, 3) float array such as `world.commands`. Compiled (`envs.kernels`): as a Python
+    loop it was ~9k instructions per robot, the largest part of a 5-on-4 frame's scripts; flat jobs
+    pack without a per-robot tuple."""
+    rows = np.empty((len(jobs) // 3, 3))
+    _pack_into(f"{len(jobs)}d", rows, 0, *jobs)
+    _, bx, by = world.s[world.n_robots][:3]  # the ball's row of `_flat` misses a hold's move
+    gaze_commands(world._flat, rows, out, bx, by, world.params.max_speed, POS_GAIN, TURN_GAIN)

@@ -7,20 +7,26 @@
 - `open_goal_point`: where in the goal mouth to shoot (farthest from every robot's body);
 - `teammate_order`: the documented order of the receivers as one player sees them.
 
-Positions are (x, y) tuples in the field frame of `envs.field`.
+Positions are (x, y) tuples in the field frame of `envs.field`. `assign_slots` and `mark_pairs` run
+every replan and were a third of a 5-on-4 replan's instructions as Python; their loops are compiled
+(`envs.kernels`).
 """
 
 from __future__ import annotations
 
 import itertools
 import math
+import struct
+
+import numpy as np
 
 from envs.field import FieldSpec
+from envs.kernels import best_assignment, nearest_pairs
 
-# Injective maps of k receivers onto the 4 corners, for k = 0..4, and the same as indices into a
-# row-major k × 4 cost list.
+# Injective maps of k receivers onto the 4 corners, for k = 0..4, as tuples and as the kernel's rows.
 _PERMS = [list(itertools.permutations(range(4), k)) for k in range(5)]
-_PERM_IDX = [[tuple(4 * j + c for j, c in enumerate(p)) for p in perms] for perms in _PERMS]
+_PERM_ROWS = [np.array(perms, dtype=np.int64).reshape(len(perms), k) for k, perms in enumerate(_PERMS)]
+_flatten, _pack_into = itertools.chain.from_iterable, struct.pack_into
 
 
 def rectangle_slots(field: FieldSpec, cx: float, cy: float, length: float, width: float,
@@ -37,32 +43,21 @@ def rectangle_slots(field: FieldSpec, cx: float, cy: float, length: float, width
 def assign_slots(positions: list[tuple[float, float]], slots: list[tuple[float, float]]) -> list[int]:
     """Corner index for each of (at most 4) positions: the injective assignment of least total squared
     distance; ties go to the first in `itertools.permutations` order, so it is deterministic."""
-    c = [(sx - x) ** 2 + (sy - y) ** 2 for x, y in positions for sx, sy in slots]  # row-major, 4 per row
     k = len(positions)
-    if k == 4:  # the usual cases, unrolled (a comprehension, no call per permutation)
-        totals = [c[a] + c[b] + c[d] + c[e] for a, b, d, e in _PERM_IDX[4]]
-    elif k == 3:
-        totals = [c[a] + c[b] + c[d] for a, b, d in _PERM_IDX[3]]
-    else:
-        totals = [sum(c[a] for a in idx) for idx in _PERM_IDX[k]]
-    return list(_PERMS[k][totals.index(min(totals))])
+    xy = np.empty(2 * (k + 4))
+    _pack_into(f"{2 * (k + 4)}d", xy, 0, *_flatten(positions), *_flatten(slots))
+    return list(_PERMS[k][best_assignment(xy, k, _PERM_ROWS[k], 2.0)])
 
 
 def mark_pairs(defenders: list[tuple[float, float]], receivers: list[tuple[float, float]]) -> list[int]:
     """Receiver index each defender blocks: nearest defender–receiver pairs first, each receiver blocked
     by at most one defender (a defender left over, when there are more defenders, takes its nearest)."""
-    pairs = sorted(((x - ox) ** 2 + (y - oy) ** 2, d, r)
-                   for d, (x, y) in enumerate(defenders) for r, (ox, oy) in enumerate(receivers))
-    out = [-1] * len(defenders)
-    taken = set()
-    for _, d, r in pairs:
-        if out[d] < 0 and r not in taken:
-            out[d] = r
-            taken.add(r)
-    for _, d, r in pairs:
-        if out[d] < 0:
-            out[d] = r
-    return out
+    nd, nr = len(defenders), len(receivers)
+    xy = np.empty(2 * (nd + nr))
+    _pack_into(f"{2 * (nd + nr)}d", xy, 0, *_flatten(defenders), *_flatten(receivers))
+    out = np.empty(nd, np.int64)
+    nearest_pairs(xy, nd, nr, 2.0, out)
+    return out.tolist()
 
 
 def _segment_distance(px: float, py: float, qx: float, qy: float, x: float, y: float) -> float:

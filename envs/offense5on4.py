@@ -224,7 +224,7 @@ class Offense5on4Env(SoccerParallelEnv):
         self._ban_x, self._ban_y = f.half_length - f.penalty_depth - pad, f.penalty_width / 2.0 + pad
         self._half_length, self._half_width = f.half_length, f.half_width
         self.trial = -1
-        self._cmd: list = [(0.0, 0.0, 0.0)] * w.n_robots
+        self._cmd = w.commands  # filled in place each frame: `World.step` reads it without a copy
         self._modes = [BALL_FREE] * w.n_robots
 
     # ----------------------------------------------------------------------------- episode
@@ -373,7 +373,7 @@ class Offense5on4Env(SoccerParallelEnv):
         passing = self.kicker >= 0 and not self.shot
         catcher = self._receiver if passing else -1
         idle_mode = BALL_HOLD if passing else BALL_FREE
-        jobs = []  # (robot, target x, target y) driven by `go_to_gazing`
+        jobs: list[float] = []  # robot, target x, target y, ... driven by `go_to_gazing`
         for i in OFF:
             if i == P:
                 c = self._macro()
@@ -382,7 +382,7 @@ class Offense5on4Env(SoccerParallelEnv):
             elif i == catcher:
                 c = bh.receive(w, i, *self._slot[i])
             else:
-                jobs.append((i, *self._slot[i]))
+                jobs += (i, *self._slot[i])
                 modes[i] = idle_mode
                 continue
             cmd[i] = c[:3]
@@ -399,11 +399,11 @@ class Offense5on4Env(SoccerParallelEnv):
                 x, y = s[d][1], s[d][2]
                 if x >= x_in - 1.0 or tx >= x_in - 1.0:  # near the area: do not cut through it
                     tx, ty = around_area(x, y, tx, ty, x_in, y_in)
-                jobs.append((d, tx, ty))
+                jobs += (d, tx, ty)
         else:
-            jobs.append((self.interceptor, tx, ty))
+            jobs += (self.interceptor, tx, ty)
             for d, o in self._marks:
-                jobs.append((d, *block_point(s[o][1], s[o][2], gx, 0.0, self.opt.mark_gap)))
+                jobs += (d, *block_point(s[o][1], s[o][2], gx, 0.0, self.opt.mark_gap))
         bh.go_to_gazing(w, jobs, cmd)
 
     def _macro(self) -> bh.Command:

@@ -121,9 +121,8 @@ class Pass3on1Env(SoccerParallelEnv):
         self._decision_frames = opt.action_repeat if opt.passer_actions == "primitive" else opt.macro_frames
         self.trial = -1
         self.side = "right"
-        # Plain lists: World.step reads them element by element every frame (numpy scalars are slower).
-        self._commands: list = [(0.0, 0.0, 0.0)] * 4
-        self._modes: list = [BALL_FREE] * 4
+        self._commands = self.world.commands  # filled in place each frame: `World.step` reads it without a copy
+        self._modes: list = [BALL_FREE] * 4  # a plain list: World.step reads it element by element
 
     # ----------------------------------------------------------------------------- episode
     def _reset_scene(self, options: dict) -> None:

@@ -15,24 +15,35 @@ Each robot's ball device has three modes per frame (`BALL_*`):
     receive and to dribble).
 
 The hot loop reads and writes all bodies at once through `pymunk.batch` instead of per-body
-properties: per-body Vec2d access costs ~3 µs each, the batch call ~3 µs for the whole scene.
+properties: per-body Vec2d access costs ~3 µs each, the batch call ~3 µs for the whole scene. The
+per-robot command limits between the two run compiled (`envs.kernels`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import chain
 import math
+import struct
 
 import numpy as np
 import pymunk
 import pymunk.batch as pb
 
 from envs.field import FieldSpec
+from envs.kernels import body_velocities
 
 BALL_FREE, BALL_KICK, BALL_HOLD = 0, 1, 2
 
 _ROBOT, _BALL, _KICK, _WALL = 1, 2, 3, 4
-_cp_space_step = pymunk._chipmunk.lib.cpSpaceStep
+_ffi, _lib = pymunk._chipmunk.ffi, pymunk._chipmunk.lib
+_cp_space_step = _lib.cpSpaceStep
+_each_body, _set_position, _set_velocity = _lib.cpSpaceEachBody, _lib.cpBodySetPosition, _lib.cpBodySetVelocity
+# pymunk.batch's own iterators, called directly: its get/set_space_bodies rebuild the same
+# pmBatchedData and look these up on every call, which cost more than the C loop itself.
+_GET_BODIES = _ffi.addressof(_lib, "pmSpaceBodyGetIteratorFuncBatched")
+_SET_BODIES = _ffi.addressof(_lib, "pmSpaceBodySetIteratorFuncBatched")
+_flatten = chain.from_iterable
 _STATE_FIELDS = pb.BodyFields.ANGLE | pb.BodyFields.POSITION | pb.BodyFields.VELOCITY | pb.BodyFields.ANGULAR_VELOCITY
 _VEL_FIELDS = pb.BodyFields.VELOCITY | pb.BodyFields.ANGULAR_VELOCITY
 
@@ -59,6 +70,14 @@ class PhysicsParams:
     kick_half_width: float = 0.12  # ... and half width
 
 
+def _batch_data(fields: pb.BodyFields, buf: pb.Buffer):
+    """The pmBatchedData that pymunk.batch would build for `fields` and `buf` on every call."""
+    data = _ffi.new("pmBatchedData *")
+    data.fields = fields.value
+    data.floatArray, data.intArray = buf._float_arr, buf._int_arr
+    return data
+
+
 class World:
     """Physics of `n_robots` robots and one ball on an MSL field."""
 
@@ -75,6 +94,10 @@ class World:
         self._state_buf = pb.Buffer()
         self._cmd = np.zeros((n, 3))  # (vx, vy, w) written to pymunk each frame; sized in reset
         self._cmd_buf = pb.Buffer()
+        # This frame's commands as the kernel reads them. A game that fills this array and passes it
+        # to `step` saves the copy a list of commands costs.
+        self.commands = np.zeros((n_robots, 3))
+        self._pack_cmd = struct.Struct(f"{3 * n_robots}d").pack_into
         self.cooldown = np.zeros(n_robots)
         self.frame = 0
         self.space: pymunk.Space | None = None
@@ -132,7 +155,19 @@ class World:
         self.last_touch = -1
         self.touched, self.in_region, self.kicked_by = set(), set(), -1
         self._overlap: set[int] = set()  # kick regions overlapping the ball right now
-        self._read_state()
+        dt = p.frame_dt
+        self._limits = np.array([p.max_speed, p.max_speed ** 2, p.max_accel * dt, (p.max_accel * dt) ** 2,
+                                 p.max_turn, p.max_turn_accel * dt])
+        # The first read goes through pymunk.batch, which sizes the buffer; later reads refill the
+        # same memory in place (same bodies), so one view of it serves the whole episode.
+        buf = self._state_buf
+        buf.clear()
+        pb.get_space_bodies(self.space, _STATE_FIELDS, buf)
+        self._flat = np.frombuffer(buf.float_buf(), dtype=np.float64)
+        self._rows = self._flat[: 6 * (self.n_robots + 1)].reshape(-1, 6)
+        self._state_arr, self._state_data = buf._float_arr, _batch_data(_STATE_FIELDS, buf)
+        self.s = self._rows.tolist()
+        self._array = None
 
     def _add_walls(self, space: pymunk.Space) -> None:
         f = self.field
@@ -160,6 +195,7 @@ class World:
         self._cmd = np.zeros((len(got), 3))  # trailing static rows stay zero
         self._cmd_buf = pb.Buffer()
         self._cmd_buf.set_float_buf(self._cmd)
+        self._cmd_arr, self._cmd_data = self._cmd_buf._float_arr, _batch_data(_VEL_FIELDS, self._cmd_buf)
 
     # ------------------------------------------------------------------------- collision events
     def _on_touch(self, arbiter: pymunk.Arbiter, space, shape_robot: dict) -> None:
@@ -184,11 +220,10 @@ class World:
 
     # ------------------------------------------------------------------------------- simulation
     def _read_state(self) -> None:
-        buf = self._state_buf
-        buf.clear()
-        pb.get_space_bodies(self.space, _STATE_FIELDS, buf)
-        n = self.n_robots + 1
-        self.s = np.frombuffer(buf.float_buf(), dtype=np.float64)[: 6 * n].reshape(n, 6).tolist()
+        # The kernel reads robots' rows from `_flat` (the ball device never changes a robot's row).
+        self._state_arr.num = 0
+        _each_body(self._cp_space, _GET_BODIES, self._state_data)
+        self.s = self._rows.tolist()
         self._array = None
 
     @property
@@ -219,44 +254,30 @@ class World:
         """Advance one control frame.
 
         commands: (n_robots, 3) desired (xd, yd, wd) in each robot's own frame; clipped to the limits.
+            Any sequence of rows; `self.commands` itself (filled in place) is fastest.
         ball_modes: (n_robots,) `BALL_FREE`, `BALL_KICK` or `BALL_HOLD` per robot for this frame.
-        Both may be lists or arrays; lists of floats are fastest.
         """
         p = self.params
         n = self.n_robots
         dt = p.frame_dt
         self.touched, self.in_region, self.kicked_by = set(), set(self._overlap), -1
-        # Plain-float loop: for a handful of robots it is several times faster than numpy, and
-        # conditional expressions are cheaper than min/max/hypot calls (counted with callgrind).
-        st = self.s
-        vmax, vmax2, acc, acc2 = p.max_speed, p.max_speed ** 2, p.max_accel * dt, (p.max_accel * dt) ** 2
-        wmax, wacc = p.max_turn, p.max_turn_accel * dt
-        out: list[float] = []
-        push = out.extend
-        cos, sin, sqrt = math.cos, math.sin, math.sqrt
-        for i in range(n):
-            th, _, _, cvx, cvy, cw = st[i]
-            xd, yd, wd = commands[i]
-            sp2 = xd * xd + yd * yd
-            if sp2 > vmax2:
-                f = vmax / sqrt(sp2)
-                xd, yd = xd * f, yd * f
-            c, si = cos(th), sin(th)
-            dvx, dvy = c * xd - si * yd - cvx, si * xd + c * yd - cvy
-            dv2 = dvx * dvx + dvy * dvy
-            if dv2 > acc2:
-                f = acc / sqrt(dv2)
-                dvx, dvy = dvx * f, dvy * f
-            wd = (wmax if wd > wmax else -wmax if wd < -wmax else wd) - cw
-            wd = wacc if wd > wacc else -wacc if wd < -wacc else wd
-            push((cvx + dvx, cvy + dvy, cw + wd))
-        # Ball: constant rolling deceleration until it stops.
-        _, _, _, bvx, bvy, bw = st[n]
+        # Ball: constant rolling deceleration until it stops (math.hypot here: numba's hypot can
+        # round differently in the last bit).
+        _, _, _, bvx, bvy, bw = self.s[n]
         bs = math.hypot(bvx, bvy)
         k = max(0.0, bs - p.ball_rolling_decel * dt) / bs if bs > 1e-9 else 0.0
-        push((bvx * k, bvy * k, bw * 0.9))
-        self._cmd.flat[: len(out)] = out
-        pb.set_space_bodies(self.space, _VEL_FIELDS, self._cmd_buf)
+        if commands is not self.commands:
+            # struct packs the floats straight into the array: half the cost of np.array(commands).
+            # The count checks stand in for the bounds checks the kernel does not make.
+            if len(commands) != n:
+                raise ValueError(f"commands must have {n} rows, got {len(commands)}")
+            try:
+                self._pack_cmd(self.commands, 0, *_flatten(commands))
+            except struct.error as e:
+                raise ValueError(f"commands must be {n} rows of (xd, yd, wd): {e}") from None
+        body_velocities(self._flat, self.commands, self._cmd, self._limits, bvx * k, bvy * k, bw * 0.9)
+        self._cmd_arr.num = 0  # the set iterator reads from the start
+        _each_body(self._cp_space, _SET_BODIES, self._cmd_data)
         sub = dt / p.substeps
         if self.frame == 0:
             self.space.step(sub)  # the wrapper validates newly added bodies once
@@ -280,7 +301,7 @@ class World:
     def _ball_device(self, modes: np.ndarray) -> None:
         """Kick or hold the ball for robots that have it in their kick region (lowest index wins)."""
         p, n = self.params, self.n_robots
-        ball = self._ball
+        ball = self._ball._body  # cpBody setters direct: Body's __setattr__ hook costs ~2 µs per set
         for i in sorted(self.in_region):
             mode = modes[i]
             if mode == BALL_KICK and self.cooldown[i] <= 0.0:
@@ -288,7 +309,7 @@ class World:
                 hx, hy = math.cos(th), math.sin(th)
                 # The kick adds to the robot's own forward motion, like a real plunger.
                 speed = p.kick_speed + max(0.0, vx * hx + vy * hy)
-                ball.velocity = (hx * speed, hy * speed)
+                _set_velocity(ball, (hx * speed, hy * speed))
                 self.cooldown[i] = p.kick_cooldown
                 self.kicked_recently = True
                 self.kicked_by = self.last_touch = i
@@ -299,8 +320,8 @@ class World:
                 th, x, y, vx, vy, _ = self.s[i]
                 r = p.robot_radius + p.ball_radius + 0.01
                 fx, fy = x + r * math.cos(th), y + r * math.sin(th)
-                ball.position = (fx, fy)
-                ball.velocity = (vx, vy)
+                _set_position(ball, (fx, fy))
+                _set_velocity(ball, (vx, vy))
                 self.s[n][1:5] = [fx, fy, vx, vy]
                 self._array = None
                 self.last_touch = i
