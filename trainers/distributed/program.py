@@ -43,6 +43,7 @@ continuing action stream, checkpointed).
 from __future__ import annotations
 
 import time
+from abc import ABC, abstractmethod
 from pathlib import Path
 from typing import Any
 
@@ -84,7 +85,7 @@ class Local:
         """End-of-run scalars, before the tables are saved."""
 
 
-class Program:
+class Program(ABC):
     """How the distributed runner trains one algorithm (see the module docstring)."""
 
     def setup(self, config, run_dir: Path) -> Any:
@@ -95,14 +96,17 @@ class Program:
 
         return make_env(config.game)
 
+    @abstractmethod
     def master(self, config, env, shared):
-        raise NotImplementedError
+        """See the module docstring."""
 
+    @abstractmethod
     def apply(self, master, experience) -> None:
-        raise NotImplementedError
+        """See the module docstring."""
 
+    @abstractmethod
     def player(self, config, env, shared):
-        raise NotImplementedError
+        """See the module docstring."""
 
     def local(self, config, env, shared):
         return self.player(config, env, shared)
@@ -110,8 +114,9 @@ class Program:
     def trial_log(self, config) -> TrialLog:
         return TrialLog()
 
+    @abstractmethod
     def save(self, run_dir: Path, config, tables: dict, shared) -> None:
-        raise NotImplementedError
+        """See the module docstring."""
 
 
 def program_for(config) -> Program:
