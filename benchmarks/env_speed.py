@@ -11,12 +11,16 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
-import envs
-from envs.world import _cp_space_step
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import envs  # noqa: E402
+from envs.world import _cp_space_step  # noqa: E402
 
 
 def bare_step_seconds(world, dt: float, repeats: int = 20000) -> float:

@@ -11,15 +11,17 @@ circulation among the five gate copies), and the learner's share.
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from trainers.config import load_config
-from trainers.experiments import gate as G
-
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from trainers.config import load_config  # noqa: E402
+from trainers.experiments import gate as G  # noqa: E402
 
 
 def main() -> None:
