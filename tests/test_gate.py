@@ -89,6 +89,49 @@ def test_fast_estimate_equals_the_reconstructed_view():
     assert checked >= 40
 
 
+def test_compiled_module_states_equal_the_python_features():
+    """The gate's compiled per-decision states (mas.estimation_kernel) are the specification's, feature by feature."""
+    from mas import estimation_kernel as kernel
+    from mas.estimation import FeatureBins, Scene
+    from trainers.experiments.gate import PASS_EDGES, RECV_EDGES, SHOT_EDGES
+
+    env = parallel_env()
+    L = ObsLayout(env.observation_names("offense_0"))
+    pb, sb, rb = FeatureBins(PASS_EDGES), FeatureBins(SHOT_EDGES), FeatureBins(RECV_EDGES)
+    args = (kernel.pairs(L), *kernel.packed_edges(pb), *kernel.packed_edges(sb), *kernel.packed_edges(rb))
+    rng = np.random.default_rng(3)
+
+    def reference(o):
+        sc = Scene(o, L)
+        return ([pb(pass_features(sc, i, L)) for i in range(4)] + [sb(shot_features(sc, L))]
+                + [rb(receive_features(sc.seen_from(i), L)) for i in range(4)])
+
+    observations = []
+    for ep in range(4):
+        obs, infos = env.reset(seed=200 + ep)
+        while env.agents:
+            observations += [obs[a] for a in env.agents if a.startswith("offense_")]
+            obs, _, _, _, infos = env.step({a: int(rng.integers(env.action_space(a).n)) for a in env.agents})
+    env.close()
+    # and random ones: every bearing anywhere, distances over the whole range (clipped ones included)
+    for _ in range(300):
+        o = observations[0].astype(np.float64).copy()
+        for b, d in [L.ball, *L.receivers, *L.defenders, L.goal, L.left_post, L.right_post]:
+            o[b], o[d] = rng.uniform(-math.pi, math.pi), rng.uniform(0.0, 12.0)
+        observations.append(o)
+    seen = set()
+    out = np.zeros(9, dtype=np.int64)
+    for o in observations:
+        want = reference(o)
+        kernel.behaviour_states(o, *args, True, out)
+        assert out.tolist() == want
+        out[:] = -1
+        kernel.behaviour_states(o, *args, False, out)
+        assert out[:5].tolist() == want[:5] and out[5:].tolist() == [-1] * 4   # no estimators: 5 states only
+        seen.update((k, s) for k, s in enumerate(want))
+    assert len(seen) > 100   # many different states of every module were compared, not one corner
+
+
 def test_features_are_geometry():
     obs, infos, passer, L = _obs(_scene(face_ball=True))
     o = obs[passer]

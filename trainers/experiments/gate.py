@@ -96,6 +96,7 @@ from tqdm import tqdm
 import mas
 from mas.circulation import circulate
 from mas.estimation import FeatureBins, ObsLayout, Scene, pass_features, receive_features, shot_features
+from mas import estimation_kernel as kernel
 from mas.gate import Binarizer, Gate
 from trainers.config import AlgoConfig, ConfigError, ExperimentConfig
 from trainers.distributed.program import Local, Program, TrialLog
@@ -165,8 +166,26 @@ class Behaviours:
         # Fixed during gate learning: read each planner's V once.
         self.V = {k: m.planner.V.tolist() for k, m in self.modules.items()}
         self.stats = snapshot.get("stats", {})
+        self._kernel_args = (kernel.pairs(layout), *kernel.packed_edges(self.pass_bins),
+                             *kernel.packed_edges(self.shot_bins), *kernel.packed_edges(self.recv_bins))
+        self._states = np.zeros(9, dtype=np.int64)
+
+    def states(self, obs, estimators: bool = True) -> list[int]:
+        """The modules' states of the 4 passes, the shot and (with ``estimators``) the 4 receivers' views."""
+        kernel.behaviour_states(np.ascontiguousarray(obs), *self._kernel_args, estimators, self._states)
+        return self._states[:9 if estimators else 5].tolist()
 
     def values(self, obs, estimators: bool = True) -> list[float]:
+        """The 9 (or 5) gate inputs: each behaviour's V at its state (``states``, compiled)."""
+        st = self.states(obs, estimators)
+        Vp, Vr = self.V["pass"], self.V["receive"]
+        out = [Vp[st[0]], Vp[st[1]], Vp[st[2]], Vp[st[3]], self.V["shoot"][st[4]]]
+        if estimators:
+            out += [Vr[st[5]], Vr[st[6]], Vr[st[7]], Vr[st[8]]]
+        return out
+
+    def reference_values(self, obs, estimators: bool = True) -> list[float]:
+        """``values`` from the Python feature functions of ``mas.estimation`` (the specification)."""
         L, V = self.layout, self.V
         sc = Scene(obs, L)
         out = [V["pass"][self.pass_bins(pass_features(sc, i, L))] for i in range(4)]
