@@ -15,6 +15,10 @@ names (the game documents them) and a list of features:
 `edges` are ascending bin boundaries: a value v falls in bin `bisect_right(edges, v)`, so k edges
 give k + 1 bins. The state index is the mixed-radix number of the feature bins (first feature most
 significant); `n_states` is the product of the bin counts.
+
+`feature_bins` is the specification in plain Python; calling the Discretizer computes the state in one
+compiled call (`_state_index`, the same arithmetic: numba's float `%` and the bisection are Python's),
+since the learners discretise every observation of every step.
 """
 
 from __future__ import annotations
@@ -22,6 +26,9 @@ from __future__ import annotations
 from bisect import bisect_right
 import math
 from typing import Any, Sequence
+
+import numpy as np
+from numba import njit
 
 
 def wrap(a: float) -> float:
@@ -66,6 +73,15 @@ class Discretizer:
             self._features.append((src, edges, hidden))
             self.bins.append(len(edges) + 1 + (hidden is not None))
         self.n_states = math.prod(self.bins)
+        starts = [0]
+        for f in self._features:
+            starts.append(starts[-1] + len(f[1]))
+        # per feature: first entry, second entry (-1: a plain value), hidden_when entry (-1: none),
+        # bin count, its edges' slice [lo, hi) of the flat edge array
+        self._meta = np.array([[f[0][0], f[0][1] if len(f[0]) == 2 else -1, -1 if f[2] is None else f[2], n, lo, hi]
+                               for f, n, lo, hi in zip(self._features, self.bins, starts, starts[1:])],
+                              dtype=np.int64)
+        self._edges = np.array([e for f in self._features for e in f[1]], dtype=np.float64)
 
     def feature_bins(self, obs: Sequence[float]) -> list[int]:
         """The bin of every feature for one observation."""
@@ -79,10 +95,13 @@ class Discretizer:
         return out
 
     def __call__(self, obs: Sequence[float]) -> int:
-        s = 0
-        for b, n in zip(self.feature_bins(obs), self.bins):
-            s = s * n + b
-        return s
+        """The state index of ``obs`` (``feature_bins`` in mixed radix)."""
+        if len(obs) != len(self.obs_names):   # the kernel does not bounds-check
+            raise ValueError(f"expected an observation of {len(self.obs_names)} entries, got {len(obs)}")
+        try:
+            return _state_index(obs, self._meta, self._edges)
+        except TypeError:                      # not a contiguous float32/float64 vector
+            return _state_index(np.ascontiguousarray(obs, dtype=np.float64).reshape(-1), self._meta, self._edges)
 
     def decode(self, state: int) -> list[int]:
         """Feature bins of a state index (inverse of the mixed-radix encoding)."""
@@ -93,3 +112,31 @@ class Discretizer:
             state, b = divmod(state, n)
             out.append(b)
         return out[::-1]
+
+
+_SIG = "int64({}[::1], int64[:, ::1], float64[::1])"
+
+
+@njit([_SIG.format("float32"), _SIG.format("float64")], cache=True)
+def _state_index(obs, meta, edges):
+    """``Discretizer.__call__`` compiled: per feature its bin (as ``feature_bins``), mixed radix."""
+    pi, two_pi = math.pi, 2.0 * math.pi
+    s = 0
+    for f in range(meta.shape[0]):
+        first, second, hidden, n, lo, hi = meta[f, 0], meta[f, 1], meta[f, 2], meta[f, 3], meta[f, 4], meta[f, 5]
+        if hidden >= 0 and obs[hidden] == 0.0:
+            s = s * n + n - 1
+            continue
+        if second < 0:
+            v = float(obs[first])
+        else:
+            v = (float(obs[second]) - float(obs[first]) + pi) % two_pi - pi
+        a, b = lo, hi
+        while a < b:                      # bisect_right(edges[lo:hi], v)
+            mid = (a + b) // 2
+            if v < edges[mid]:
+                b = mid
+            else:
+                a = mid + 1
+        s = s * n + (a - lo)
+    return s

@@ -2,6 +2,7 @@
 
 import math
 
+import numpy as np
 import pytest
 
 from mas.abstraction import Discretizer
@@ -48,3 +49,27 @@ def test_angle_between_bearings_wraps_around_pi():
 def test_bad_feature_specs_are_rejected(features, message):
     with pytest.raises(ValueError, match=message):
         Discretizer(NAMES, features)
+
+
+def test_compiled_state_index_is_the_mixed_radix_of_feature_bins():
+    """The compiled __call__ equals the Python specification on random observations, float32 and float64."""
+    d = Discretizer(NAMES, [
+        {"obs": "u", "edges": [-0.5, 0.0, 0.5], "hidden_when": "vis"},
+        {"angle": ["b_ball", "b_opp"], "edges": [-1.0, -0.2, 0.2, 1.0]},
+        {"obs": "v", "edges": [0.0]},
+    ])
+    rng = np.random.default_rng(0)
+    seen = set()
+    for _ in range(3000):
+        obs = [float(rng.integers(2)), *rng.uniform(-4.0, 4.0, size=len(NAMES) - 1)]
+        if rng.random() < 0.1:
+            obs[1] = [-0.5, 0.0, 0.5][int(rng.integers(3))]      # exactly on an edge
+        bins = d.feature_bins(obs)
+        want = (bins[0] * d.bins[1] + bins[1]) * d.bins[2] + bins[2]
+        assert d(obs) == d(np.array(obs)) == want
+        obs32 = np.array(obs, dtype=np.float32)
+        assert d(obs32) == (lambda b: (b[0] * d.bins[1] + b[1]) * d.bins[2] + b[2])(d.feature_bins(obs32.tolist()))
+        seen.add(want)
+    assert len(seen) == d.n_states    # every state was reached and compared
+    with pytest.raises(ValueError, match="observation of"):
+        d([0.0, 1.0])
