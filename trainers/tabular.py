@@ -105,6 +105,21 @@ class EpisodeStats:
     env_s: float = 0.0
 
 
+class _Slot:
+    """One learner's state within an episode (attributes, not dict lookups: this is the per-step loop)."""
+
+    __slots__ = ("name", "agent", "discretize", "config", "fixed_epsilon", "state", "held", "used", "acted",
+                 "errors")
+
+    def __init__(self, name, agent, discretize, config, fixed_epsilon, state):
+        self.name, self.agent, self.discretize, self.config = name, agent, discretize, config
+        self.fixed_epsilon, self.state = fixed_epsilon, state
+        self.held = None              # [action, reward so far, duration so far, env steps] while held
+        self.used = Counter()         # selected module -> observed transitions
+        self.acted = [0] * agent.n_actions   # env steps per action
+        self.errors = []              # prediction errors of the observed transitions
+
+
 class TabularTeam:
     """The learning agents of one game, each a Discretizer + ModularAgent."""
 
@@ -141,56 +156,61 @@ class TabularTeam:
     def play_episode(self, env, seed: int, options: dict | None = None,
                      epsilon: dict[str, float] | None = None) -> EpisodeStats:
         """One episode; learners observe (and learn, if learning) every transition."""
-        t0 = time.perf_counter()
+        clock = time.perf_counter
+        t0 = clock()
         learner_s = 0.0
         obs, info = env.reset(seed=seed, options=options)
-        fixed = {n: (None if epsilon is None else epsilon.get(n)) for n in self.configs}
-        eps = {n: (c.epsilon if fixed[n] is None else fixed[n]) for n, c in self.configs.items()}
+        t = clock()
+        slots = []
         for name, agent in self.agents.items():
-            agent.new_episode(clear_window=self.configs[name].clear_window_each_episode)
-        states = {n: d(obs[n]) for n, d in self.discretizers.items()}
-        held = {n: None for n in self.agents}  # per learner: [action, reward so far, tau so far, steps]
-        used = {n: Counter() for n in self.agents}
-        acted = {n: [0] * agent.n_actions for n, agent in self.agents.items()}
-        errors = {n: [] for n in self.agents}
+            cfg = self.configs[name]
+            agent.new_episode(clear_window=cfg.clear_window_each_episode)
+            disc = self.discretizers[name]
+            slots.append(_Slot(name, agent, disc, cfg, None if epsilon is None else epsilon.get(name), disc(obs[name])))
+        rng, frame_dt = self.rng, self.frame_dt
         frames = steps = 0
         last: dict[str, Any] = {}
+        learner_s += clock() - t
         while env.agents:
-            t = time.perf_counter()
-            actions = {a: 0 for a in env.agents}
-            for name, agent in self.agents.items():
-                if held[name] is None:
-                    e = eps[name]
-                    cfg = self.configs[name]
-                    if fixed[name] is None and cfg.epsilon_min is not None:
+            t = clock()
+            actions = dict.fromkeys(env.agents, 0)
+            for slot in slots:
+                held = slot.held
+                if held is None:
+                    agent, cfg, fixed = slot.agent, slot.config, slot.fixed_epsilon
+                    e = cfg.epsilon if fixed is None else fixed
+                    if fixed is None and cfg.epsilon_min is not None:
                         n = agent.modules[agent.selected].experience
                         e = cfg.epsilon_min + (cfg.epsilon - cfg.epsilon_min) * cfg.epsilon_halflife / (
                             cfg.epsilon_halflife + n)
-                    held[name] = [agent.act(states[name], e, self.rng), 0.0, 0.0, 0]
-                actions[name] = held[name][0]
-                acted[name][held[name][0]] += 1
-            learner_s += time.perf_counter() - t
+                    held = slot.held = [agent.act(slot.state, e, rng), 0.0, 0.0, 0]
+                actions[slot.name] = held[0]
+                slot.acted[held[0]] += 1
+            t1 = clock()
             obs, rewards, terms, truncs, infos = env.step(actions)
+            t2 = clock()
             last = infos[env.possible_agents[0]]
             frames += last["frames"]
             steps += 1
-            t = time.perf_counter()
-            tau = last["frames"] * self.frame_dt
+            tau = last["frames"] * frame_dt
             ended = not env.agents
-            for name, agent in self.agents.items():
-                h = held[name]
-                h[1] += float(rewards[name])
-                h[2] += tau
-                h[3] += 1
-                s2 = self.discretizers[name](obs[name])
-                if s2 == states[name] and not ended and h[3] < self.configs[name].hold:
+            for slot in slots:
+                name, held = slot.name, slot.held
+                held[1] += float(rewards[name])
+                held[2] += tau
+                held[3] += 1
+                s2 = slot.discretize(obs[name])
+                if s2 == slot.state and not ended and held[3] < slot.config.hold:
                     continue  # same abstract state: keep the action going
-                selected = agent.observe(states[name], h[0], h[1], s2, h[2], bool(terms[name]))
-                used[name][selected] += 1
+                agent = slot.agent
+                slot.used[agent.observe(slot.state, held[0], held[1], s2, held[2], bool(terms[name]))] += 1
                 if not math.isnan(agent.last_prediction_error):
-                    errors[name].append(agent.last_prediction_error)
-                states[name], held[name] = s2, None
-            learner_s += time.perf_counter() - t
+                    slot.errors.append(agent.last_prediction_error)
+                slot.state, slot.held = s2, None
+            learner_s += (t1 - t) + (clock() - t2)
+        used = {slot.name: slot.used for slot in slots}
+        acted = {slot.name: slot.acted for slot in slots}
+        errors = {slot.name: slot.errors for slot in slots}
         t = time.perf_counter()
         for name, agent in self.agents.items():
             if agent.learning:
