@@ -44,7 +44,9 @@ Each run folder gets a copy, ``modules.mas``.
 Other's state value estimation: for each receiver i the passer reconstructs receiver i's view from
 its own observation (``mas.estimation.reconstruct_view``; the gate computes it as
 ``Scene.seen_from(i)``, the same estimate without the rotation, tested equal for these features) and
-evaluates its own receive module on it.
+evaluates its own receive module on it. At each decision the nine module states come from one compiled
+call (``mas.estimation_kernel``, tested equal to the Python features; ``Behaviours.reference_values``
+is the Python path).
 
 Thresholds (defaults, configurable): V_pass >= 0.7 (reception probability; the median pass is 0.83),
 V_shoot >= 0.2 and V_receive >= 0.1 (about the 75th percentile of each over random-play decisions).
