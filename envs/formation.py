@@ -21,12 +21,17 @@ import struct
 import numpy as np
 
 from envs.field import FieldSpec
-from envs.kernels import best_assignment, nearest_pairs
+from envs.kernels import _detour, around_area as _around_area, best_assignment, nearest_pairs
 
 # Injective maps of k receivers onto the 4 corners, for k = 0..4, as tuples and as the kernel's rows.
 _PERMS = [list(itertools.permutations(range(4), k)) for k in range(5)]
 _PERM_ROWS = [np.array(perms, dtype=np.int64).reshape(len(perms), k) for k, perms in enumerate(_PERMS)]
 _flatten, _pack_into = itertools.chain.from_iterable, struct.pack_into
+# All of them in one table for `kernels.offense_plan`: PERM_TABLE[k, :PERM_COUNTS[k], :k].
+PERM_COUNTS = np.array([len(perms) for perms in _PERMS], dtype=np.int64)
+PERM_TABLE = np.zeros((5, 24, 4), dtype=np.int64)
+for _k, _rows in enumerate(_PERM_ROWS):
+    PERM_TABLE[_k, : len(_rows), :_k] = _rows
 
 
 def rectangle_slots(field: FieldSpec, cx: float, cy: float, length: float, width: float,
@@ -46,7 +51,7 @@ def assign_slots(positions: list[tuple[float, float]], slots: list[tuple[float, 
     k = len(positions)
     xy = np.empty(2 * (k + 4))
     _pack_into(f"{2 * (k + 4)}d", xy, 0, *_flatten(positions), *_flatten(slots))
-    return list(_PERMS[k][best_assignment(xy, k, _PERM_ROWS[k], 2.0)])
+    return list(_PERMS[k][best_assignment(xy, k, PERM_TABLE, PERM_COUNTS, 2.0)])
 
 
 def mark_pairs(defenders: list[tuple[float, float]], receivers: list[tuple[float, float]]) -> list[int]:
@@ -110,24 +115,7 @@ def detour(x: float, y: float, tx: float, ty: float, cx: float, cy: float, clear
     """Next waypoint from (x, y) to (tx, ty) that keeps `clearance` m from an obstacle at (cx, cy):
     the target itself when the straight path is clear, else the point `clearance` m from the obstacle
     on the robot's side of the path (straight away from it when the robot is already too close)."""
-    ox, oy = x - cx, y - cy
-    d = math.hypot(ox, oy)
-    if d < clearance:
-        if d < 1e-9:
-            return cx + clearance, cy
-        return cx + ox / d * clearance * 1.2, cy + oy / d * clearance * 1.2
-    dx, dy = tx - x, ty - y
-    l2 = dx * dx + dy * dy
-    t = -(ox * dx + oy * dy) / l2 if l2 > 1e-12 else 0.0
-    if t <= 0.0 or t >= 1.0:
-        return tx, ty
-    qx, qy = ox + t * dx, oy + t * dy  # obstacle -> closest point of the path
-    q = math.hypot(qx, qy)
-    if q >= clearance:
-        return tx, ty
-    if q < 1e-9:
-        qx, qy, q = -dy, dx, math.sqrt(l2)  # dead ahead: pass it on the left
-    return cx + qx / q * clearance * 1.2, cy + qy / q * clearance * 1.2
+    return _detour(x, y, tx, ty, cx, cy, clearance)  # compiled (`kernels._detour`)
 
 
 def around_area(x: float, y: float, tx: float, ty: float, x_in: float, y_in: float,
@@ -136,15 +124,4 @@ def around_area(x: float, y: float, tx: float, ty: float, x_in: float, y_in: flo
     penalty area in front of the +x goal), so that the way does not cut through it: the target when the
     straight way is clear, else the area's front corner (grown by `margin`) on the robot's side when it
     stands beside the area, or on the target's side when it stands in front of it."""
-    crosses = False
-    if (x - x_in) * (tx - x_in) < 0.0:
-        crosses = abs(y + (x_in - x) / (tx - x) * (ty - y)) < y_in
-    if not crosses:
-        for edge in (y_in, -y_in):
-            if (y - edge) * (ty - edge) < 0.0 and x + (edge - y) / (ty - y) * (tx - x) > x_in:
-                crosses = True
-                break
-    if not crosses:
-        return tx, ty
-    side = math.copysign(1.0, y if x >= x_in else ty)
-    return x_in - margin, side * (y_in + margin)
+    return _around_area(x, y, tx, ty, x_in, y_in, margin)  # compiled (`kernels.around_area`)

@@ -116,8 +116,8 @@ from typing import Literal
 import numpy as np
 
 from envs import behaviours as bh
-from envs.formation import (around_area, assign_slots, block_point, detour, mark_pairs, open_goal_point,
-                            rectangle_slots, teammate_order)
+from envs.formation import PERM_COUNTS, PERM_TABLE, open_goal_point, teammate_order
+from envs import kernels as kn
 from envs.options import parse_options
 from envs.render import CYAN, MAGENTA
 from envs.sensors import NormalCamera, OmniCamera, SensorNoise, Sensors
@@ -225,7 +225,29 @@ class Offense5on4Env(SoccerParallelEnv):
         self._half_length, self._half_width = f.half_length, f.half_width
         self.trial = -1
         self._cmd = w.commands  # filled in place each frame: `World.step` reads it without a copy
-        self._modes = [BALL_FREE] * w.n_robots
+        self._modes = np.full(w.n_robots, BALL_FREE, dtype=np.int64)  # written by the kernel
+        k = np.zeros(kn.K_N)  # constants of `kernels.offense_commands`
+        k[[kn.K_VMAX, kn.K_POS_GAIN, kn.K_TURN_GAIN, kn.K_GX, kn.K_STOP, kn.K_GAP]] = (
+            w.params.max_speed, bh.POS_GAIN, bh.TURN_GAIN, f.half_length, 2.0, opt.mark_gap)
+        k[[kn.K_X_IN, kn.K_Y_IN, kn.K_DEPTH_PAD, kn.K_HALF_LENGTH, kn.K_PAD]] = (
+            self._ban_x, self._ban_y, f.penalty_depth + pad, f.half_length, pad)
+        self._k = k
+        cam, omni = self.sensors.normal_camera, self.sensors.omni_camera
+        ko = np.zeros(kn.O_N)  # constants of `kernels.offense_observations`, as `sensors` computes them
+        ko[[kn.O_NORMAL_RANGE, kn.O_HALF_HFOV, kn.O_HALF_VFOV, kn.O_PITCH, kn.O_HEIGHT, kn.O_OMNI_RANGE]] = (
+            cam.max_range, cam.hfov / 2.0, cam.vfov / 2.0, cam.pitch, cam.height, omni.max_range)
+        ko[[kn.O_HX, kn.O_GW, kn.O_REACH]] = (
+            f.half_length, f.goal_width / 2.0, w.params.robot_radius + w.params.ball_radius + 0.05)
+        self._ko = ko
+        self._order_rows = np.zeros((N_OFF, N_OFF - 1), dtype=np.int64)
+        kp = np.zeros(kn.P_N)  # constants of `kernels.offense_plan`, as `formation.rectangle_slots` has them
+        hl, hw = opt.formation_length / 2.0, opt.formation_width / 2.0
+        kp[[kn.P_SHIFT, kn.P_HL, kn.P_HW, kn.P_MX, kn.P_MY]] = (
+            opt.formation_shift, hl, hw, max(0.0, f.half_length - opt.start_inset - hl),
+            max(0.0, f.half_width - opt.start_inset - hw))
+        kp[[kn.P_DECEL, kn.P_VMAX, kn.P_RADIUS]] = (w.params.ball_rolling_decel, w.params.max_speed, pad)
+        self._kp = kp
+        self._icpt_xy = np.zeros(2)
 
     # ----------------------------------------------------------------------------- episode
     def _reset_scene(self, options: dict) -> None:
@@ -239,9 +261,14 @@ class Offense5on4Env(SoccerParallelEnv):
         self.event = "start"
         self.passes = 0
         self._frames = 0
-        self._go_until = [0] * N_OFF  # frame until which each attacker does pass-and-go
-        self._slot = [(0.0, 0.0)] * N_OFF
+        self._go_until = np.zeros(N_OFF, dtype=np.int64)  # frame until which each attacker does pass-and-go
+        self._slot_xy = np.zeros((N_OFF, 2))  # each attacker's formation target
+        self._marks = np.zeros((N_DEF - 1, 2), dtype=np.int64)  # (blocker, receiver) rows
         self._begin_decision()
+
+    @property
+    def _slot(self) -> list[tuple[float, float]]:
+        return [tuple(r) for r in self._slot_xy.tolist()]
 
     def _scene_from(self, scene: dict):
         try:
@@ -292,6 +319,7 @@ class Offense5on4Env(SoccerParallelEnv):
         self.passer = min(OFF, key=lambda i: ((s[i][1] - bx) ** 2 + (s[i][2] - by) ** 2, i))
         self.decider = self.passer
         self._orders = {i: teammate_order(s, i, [j for j in OFF if j != i], self.opt.receiver_order) for i in OFF}
+        self._order_rows[:] = [self._orders[i] for i in OFF]
         self.kicker = -1
         self.shot = False  # the kick in flight is a shot (not a pass)
         self.shooting = False  # dribble-shoot has turned into shooting
@@ -338,73 +366,31 @@ class Offense5on4Env(SoccerParallelEnv):
 
     # ----------------------------------------------------------------------------- scripts
     def _plan(self) -> None:
-        """Replan the scripted players' targets: formation slots, defence roles, marks, interception."""
-        opt, w = self.opt, self.world
-        s, f = w.s, w.frame
-        P = self.passer
-        bx, by = s[BALL][1], s[BALL][2]
-        members = [i for i in OFF if i != P and self._go_until[i] <= f]
-        slots = rectangle_slots(w.field, bx + opt.formation_shift, by, opt.formation_length, opt.formation_width,
-                                opt.start_inset)
-        for i in OFF:
-            self._slot[i] = (s[i][1], s[i][2])  # non-members stay put until they join
-        if len(members) > len(slots):  # no passer and nobody running: the nearest one goes for the ball
-            chaser = min(members, key=lambda i: ((s[i][1] - bx) ** 2 + (s[i][2] - by) ** 2, i))
-            self._slot[chaser] = (bx, by)
-            members.remove(chaser)
-        for i, k in zip(members, assign_slots([(s[i][1], s[i][2]) for i in members], slots)):
-            self._slot[i] = slots[k] if P < 0 else detour(s[i][1], s[i][2], *slots[k], bx, by, 1.0)
-        rx, ry = (s[P][1], s[P][2]) if P >= 0 else (bx, by)
-        self.interceptor = icpt = min(DEF, key=lambda d: ((s[d][1] - rx) ** 2 + (s[d][2] - ry) ** 2, d))
-        self._icpt = bh.intercept_point(w, icpt)
-        blockers = [d for d in DEF if d != icpt]
-        receivers = [i for i in OFF if i != P]
-        pairs = mark_pairs([(s[d][1], s[d][2]) for d in blockers], [(s[i][1], s[i][2]) for i in receivers])
-        self._marks = [(d, receivers[k]) for d, k in zip(blockers, pairs)]
-        self._next_plan = f + opt.script_period
+        """Replan the scripted players' targets: formation slots, defence roles, marks, interception
+        (compiled: `kernels.offense_plan`)."""
+        w = self.world
+        _, bx, by, bvx, bvy, _ = w.s[BALL]
+        self.interceptor = kn.offense_plan(w._flat, self._slot_xy, self._marks, self._icpt_xy, self._go_until,
+                                           PERM_TABLE, PERM_COUNTS, self._kp, self.passer, w.frame, bx, by, bvx,
+                                           bvy, 2.0)
+        self._icpt = self._icpt_xy.tolist()
+        self._next_plan = w.frame + self.opt.script_period
 
     def _control(self) -> None:
-        """This frame's commands and ball-device modes for all nine robots."""
+        """This frame's commands and ball-device modes for all nine robots: the passer's macro action
+        here, the scripted players' in one compiled call (`kernels.offense_commands`)."""
         w = self.world
-        s, f = w.s, w.frame
-        cmd, modes = self._cmd, self._modes
-        gx = w.field.half_length
         P = self.passer
+        if P >= 0:
+            c = self._macro()
+            self._cmd[P] = c[:3]
+            self._modes[P] = c[3]
         passing = self.kicker >= 0 and not self.shot
-        catcher = self._receiver if passing else -1
-        idle_mode = BALL_HOLD if passing else BALL_FREE
-        jobs: list[float] = []  # robot, target x, target y, ... driven by `go_to_gazing`
-        for i in OFF:
-            if i == P:
-                c = self._macro()
-            elif self._go_until[i] > f:
-                c = bh.pass_and_go(w, i, gx, 0.0)
-            elif i == catcher:
-                c = bh.receive(w, i, *self._slot[i])
-            else:
-                jobs += (i, *self._slot[i])
-                modes[i] = idle_mode
-                continue
-            cmd[i] = c[:3]
-            modes[i] = c[3]
+        _, bx, by, bvx, bvy, _ = w.s[BALL]
         tx, ty = self._icpt
-        if f < self._ban_frames:
-            push, x_in, y_in, pad = w.field.push_out_of_penalty_area, self._ban_x, self._ban_y, w.params.robot_radius
-            targets = [(self.interceptor, tx, ty)]
-            for d, o in self._marks:
-                targets.append((d, *block_point(s[o][1], s[o][2], gx, 0.0, self.opt.mark_gap)))
-            for d, tx, ty in targets:
-                if tx >= x_in and -y_in <= ty <= y_in:
-                    tx, ty = push(tx, ty, 1, pad)
-                x, y = s[d][1], s[d][2]
-                if x >= x_in - 1.0 or tx >= x_in - 1.0:  # near the area: do not cut through it
-                    tx, ty = around_area(x, y, tx, ty, x_in, y_in)
-                jobs += (d, tx, ty)
-        else:
-            jobs += (self.interceptor, tx, ty)
-            for d, o in self._marks:
-                jobs += (d, *block_point(s[o][1], s[o][2], gx, 0.0, self.opt.mark_gap))
-        bh.go_to_gazing(w, jobs, cmd)
+        kn.offense_commands(w._flat, self._cmd, self._modes, self._slot_xy, self._go_until, self._marks, self._k, P,
+                            self._receiver if passing else -1, BALL_HOLD if passing else BALL_FREE, w.frame,
+                            w.frame < self._ban_frames, self.interceptor, tx, ty, bx, by, bvx, bvy)
 
     def _macro(self) -> bh.Command:
         """The passer's macro action, one frame of it."""
@@ -462,6 +448,20 @@ class Offense5on4Env(SoccerParallelEnv):
         return None
 
     # ------------------------------------------------------------------------ observations
+    def _observe_all(self) -> dict[str, np.ndarray]:
+        """All nine observations in one compiled call (`kernels.offense_observations`), rows of one fresh
+        array; with sensor noise (random draws in agent order) through `_observe`."""
+        if self._noisy:
+            return super()._observe_all()
+        w = self.world
+        s = w.s
+        out = np.zeros((N_OFF + N_DEF, len(TEAM_OBS_NAMES["offense"])), dtype=np.float32)
+        kn.offense_observations(w._flat, out, self._order_rows, w.cooldown, self._ko, s[BALL][1], s[BALL][2],
+                                self.decider, self.interceptor, self.outcome is None,
+                                1.0 if w.frame < self._ban_frames else 0.0, max(0.0, self.opt.max_time - w.time), 2.0)
+        size = self._obs_size
+        return {a: out[AGENT_BODY[a], :size[a]] for a in self.agents}
+
     def _observe(self, agent: str) -> np.ndarray:
         w, sen, f = self.world, self.sensors, self.world.field
         s = w.s

@@ -70,7 +70,7 @@ class SoccerParallelEnv(ParallelEnv):
             self._np_random, _ = seeding.np_random(seed)
         self.agents = list(self.possible_agents)
         self._reset_scene(options or {})
-        observations = {a: self._observe(a) for a in self.agents}
+        observations = self._observe_all()
         infos = {a: self._info(a) for a in self.agents}
         return observations, infos
 
@@ -79,7 +79,7 @@ class SoccerParallelEnv(ParallelEnv):
             raise RuntimeError("step() called on a finished episode: call reset() first")
         checked = self._check_actions(actions)
         rewards, terminated, truncated = self._advance(checked)
-        observations = {a: self._observe(a) for a in self.agents}
+        observations = self._observe_all()
         terms = {a: terminated for a in self.agents}
         truncs = {a: truncated and not terminated for a in self.agents}
         infos = {a: self._info(a) for a in self.agents}
@@ -88,6 +88,10 @@ class SoccerParallelEnv(ParallelEnv):
         if terminated or truncated:
             self.agents = []
         return observations, rewards, terms, truncs, infos
+
+    def _observe_all(self) -> dict[str, np.ndarray]:
+        """Every live agent's observation (a game may compute them all at once)."""
+        return {a: self._observe(a) for a in self.agents}
 
     def state(self) -> np.ndarray:
         return self.world.state_vector()
