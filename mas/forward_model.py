@@ -3,12 +3,15 @@
 This is the "learning component that models the world" of a learning module (paper §2.2).
 
 Storage.  n(s,a), the reward sum and the duration sum are dense ``[S, A]`` float arrays (a few
-thousand states x 27 actions is ~1 MB each).  Next-state counts are *sparse*: a dict per visited
-(s,a), keyed by the flat index ``sa = s * A + a``, mapping s' -> count.  A dense ``[S, A, S]`` table
-would be ~3 GB at 5000 states x 27 actions, while each (s,a) of a discretised game reaches only a
-handful of successors.  A reverse index s' -> {sa} (the predecessors) is kept for prioritized
-sweeping.  ``update`` is O(1): three array increments and two dict operations.  Counts are floats
-so that soft (responsibility-weighted) updates and merges add exactly.
+thousand states x 27 actions is ~1 MB each; views of one ``[3, S, A]`` array that the compiled
+planner reads).  Next-state counts are *sparse*: a dense ``[S, A, S]`` table would be ~3 GB at 5000
+states x 27 actions, while each (s,a) of a discretised game reaches only a handful of successors.
+They are an *entry table*, one entry per distinct (sa, s') ever counted (``sa = s * A + a``), in
+arrays that grow by doubling: the count, and two linked lists through the entries, per sa (its
+successors, in first-count order) and per s' (its predecessors, for prioritized sweeping); a dict
+(sa, s') -> entry finds an entry in O(1).  ``update`` is O(1): three array increments and one dict
+look-up.  Counts are floats so that soft (responsibility-weighted) updates and merges add exactly.
+See ``mas._sweep`` for the layout.
 
 Terminal transitions.  ``done=True`` sends the transition to one extra absorbing state with index
 ``terminal == n_states`` (its value is 0 in the planner); the s' given with a terminal transition
@@ -36,6 +39,7 @@ from typing import Iterable, NamedTuple
 
 import numpy as np
 
+from mas import _sweep
 from mas._snapshot import check_index, expect
 
 
@@ -65,12 +69,28 @@ class ForwardModel:
         self.terminal = self.n_states
         self.prior = float(prior)
         self._prior_each = self.prior / (self.n_states + 1)
-        self.n = np.zeros((self.n_states, self.n_actions))
-        self.r_sum = np.zeros((self.n_states, self.n_actions))
-        self.tau_sum = np.zeros((self.n_states, self.n_actions))
-        self._next: dict[int, dict[int, float]] = {}
-        self._preds: dict[int, set[int]] = {}
+        self._stats = np.zeros((3, self.n_states, self.n_actions))   # n, r_sum, tau_sum
+        SA = self.n_states * self.n_actions
+        self._heads = np.full(2 * SA + self.n_states + 1, -1, dtype=np.int64)
+        self._ent = np.zeros((16, 4), dtype=np.int64)               # (sa, s', next of sa, next of s')
+        self._cnt = np.zeros(16)
+        self._n_ent = 0
+        self._index: dict[int, int] = {}                             # sa * (S + 1) + s' -> entry
         self.total = 0.0
+        self._views()
+
+    def _views(self) -> None:
+        self.n, self.r_sum, self.tau_sum = self._stats
+
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        for name in ("n", "r_sum", "tau_sum"):   # views of _stats: a pickle would copy them apart
+            del state[name]
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._views()
 
     # ------------------------------------------------------------------ learning
     def update(self, s, a, r, s2, tau=1.0, done=False, weight=1.0) -> int:
@@ -89,14 +109,27 @@ class ForwardModel:
         return sa
 
     def _add_count(self, sa: int, s2: int, count: float) -> None:
-        row = self._next.get(sa)
-        if row is None:
-            row = self._next[sa] = {}
-        if s2 in row:
-            row[s2] += count
+        e = self._index.get(sa * (self.n_states + 1) + s2)
+        if e is None:
+            e = self._new_entries(1)
+            self._index[sa * (self.n_states + 1) + s2] = e
+            self._ent[e, 0] = sa
+            self._ent[e, 1] = s2
+            self._cnt[e] = count
+            _sweep.link(self._ent, self._heads, self._stats[0].size, e, e + 1)
         else:
-            row[s2] = count
-            self._preds.setdefault(s2, set()).add(sa)
+            self._cnt[e] += count
+
+    def _new_entries(self, k: int) -> int:
+        """Reserve k entries (growing the tables by doubling); returns the first one's id."""
+        e = self._n_ent
+        if e + k > len(self._cnt):
+            cap = max(2 * len(self._cnt), e + k)
+            ent, cnt = np.zeros((cap, 4), dtype=np.int64), np.zeros(cap)
+            ent[:e], cnt[:e] = self._ent[:e], self._cnt[:e]
+            self._ent, self._cnt = ent, cnt
+        self._n_ent = e + k
+        return e
 
     # ---------------------------------------------------------------- prediction
     def visits(self, s: int, a: int) -> float:
@@ -104,8 +137,9 @@ class ForwardModel:
 
     def prob(self, s: int, a: int, s2: int, done: bool = False) -> float:
         """Posterior-mean P(s'|s,a); ``done=True`` (or ``s2 == terminal``) asks for the terminal."""
-        row = self._next.get(s * self.n_actions + a)
-        c = 0.0 if row is None else row.get(self.terminal if done else s2, 0.0)
+        x = self.terminal if done else s2
+        e = self._index.get((s * self.n_actions + a) * (self.n_states + 1) + x) if 0 <= x <= self.terminal else None
+        c = 0.0 if e is None else float(self._cnt[e])   # (an s' out of range was never counted)
         return (c + self._prior_each) / (float(self.n[s, a]) + self.prior)
 
     def log_prob(self, s: int, a: int, s2: int, done: bool = False) -> float:
@@ -122,7 +156,7 @@ class ForwardModel:
     def distribution(self, s: int, a: int) -> np.ndarray:
         """Dense posterior-mean vector over the S + 1 outcomes (index S = terminal)."""
         p = np.full(self.n_states + 1, self._prior_each)
-        for s2, c in self._next.get(s * self.n_actions + a, {}).items():
+        for s2, c in self.successors(s * self.n_actions + a).items():
             p[s2] += c
         return p / (float(self.n[s, a]) + self.prior)
 
@@ -137,24 +171,29 @@ class ForwardModel:
         return float(self.tau_sum[s, a]) / n if n > 0 else 1.0
 
     def successors(self, sa: int) -> dict[int, float]:
-        """Next-state counts of flat index ``sa`` (the live dict: do not modify)."""
-        return self._next.get(sa, {})
+        """Next-state counts of flat index ``sa``, in first-count order (a new dict)."""
+        ent, cnt, out = self._ent, self._cnt, {}
+        e = int(self._heads[sa])
+        while e >= 0:
+            out[int(ent[e, 1])] = float(cnt[e])
+            e = int(ent[e, 2])
+        return out
 
     def predecessors(self, s2: int) -> set[int]:
-        """Flat indices ``sa`` that have led to ``s2`` at least once (the live set)."""
-        return self._preds.get(s2, set())
+        """Flat indices ``sa`` that have led to ``s2`` at least once (a new set)."""
+        ent, out = self._ent, set()
+        e = int(self._heads[2 * self._stats[0].size + s2])
+        while e >= 0:
+            out.add(int(ent[e, 0]))
+            e = int(ent[e, 3])
+        return out
 
     def triplets(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """All next-state counts as COO arrays ``(sa, s2, count)``, sorted by (sa, s2)."""
-        sa, s2, c = [], [], []
-        for k in sorted(self._next):
-            row = self._next[k]
-            for x in sorted(row):
-                sa.append(k)
-                s2.append(x)
-                c.append(row[x])
-        return (np.asarray(sa, dtype=np.int64), np.asarray(s2, dtype=np.int64),
-                np.asarray(c, dtype=np.float64))
+        k = self._n_ent
+        sa, s2 = self._ent[:k, 0], self._ent[:k, 1]
+        order = np.lexsort((s2, sa))
+        return sa[order], s2[order], self._cnt[:k][order]
 
     def cross_log_likelihood(self, snapshot: dict) -> float:
         """Mean log P(s'|s,a) of another model's counts under this model (``-inf`` if it has none).
@@ -205,7 +244,33 @@ class ForwardModel:
         self.n += snap["n"]
         self.r_sum += snap["r_sum"]
         self.tau_sum += snap["tau_sum"]
-        for sa, s2, c in zip(sas.tolist(), s2s.tolist(), cs.tolist()):
-            self._add_count(sa, s2, c)
+        self._add_counts(np.asarray(sas, dtype=np.int64), np.asarray(s2s, dtype=np.int64),
+                         np.array(cs, dtype=np.float64))   # a copy: snapshot arrays may be read-only
         self.total += float(snap["total"])
         return np.unique(sas)
+
+    def _add_counts(self, sas: np.ndarray, s2s: np.ndarray, cs: np.ndarray) -> None:
+        """``_add_count`` for every triplet, in order (vectorised): new (sa, s') pairs become entries
+        in the order they first occur, counts add up in triplet order."""
+        keys = sas * (self.n_states + 1) + s2s
+        eid = np.full(len(keys), -1, dtype=np.int64)
+        n0 = self._n_ent
+        if n0 and len(keys):
+            have = self._ent[:n0, 0] * (self.n_states + 1) + self._ent[:n0, 1]
+            order = np.argsort(have)
+            pos = np.minimum(np.searchsorted(have[order], keys), n0 - 1)
+            hit = have[order][pos] == keys
+            eid[hit] = order[pos[hit]]
+        new = eid < 0
+        fresh, first, inverse = np.unique(keys[new], return_index=True, return_inverse=True)
+        rank = np.argsort(first, kind="stable")            # fresh keys in order of first occurrence
+        ids = np.empty(len(fresh), dtype=np.int64)
+        ids[rank] = np.arange(n0, n0 + len(fresh))
+        eid[new] = ids[inverse.ravel()]
+        self._new_entries(len(fresh))
+        self._ent[ids, 0] = fresh // (self.n_states + 1)
+        self._ent[ids, 1] = fresh % (self.n_states + 1)
+        self._cnt[n0:n0 + len(fresh)] = 0.0
+        _sweep.link(self._ent, self._heads, self._stats[0].size, n0, n0 + len(fresh))
+        _sweep.add_counts(self._cnt, eid, cs)
+        self._index.update(zip(fresh[rank].tolist(), range(n0, n0 + len(fresh))))

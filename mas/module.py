@@ -37,8 +37,7 @@ class LearningModule:
     def observe(self, transition, weight: float = 1.0) -> int:
         """Learn from ``(s, a, r, s2, tau, done)``; returns the number of sweep backups done."""
         s, a, r, s2, tau, done = transition
-        sa = self.model.update(s, a, r, s2, tau, done, weight)
-        return self.planner.update(*divmod(sa, self.model.n_actions))
+        return self.planner.update_index(self.model.update(s, a, r, s2, tau, done, weight))
 
     def act(self, s: int, epsilon: float = 0.0, rng=None) -> int:
         return self.planner.epsilon_greedy(s, epsilon, rng)

@@ -25,17 +25,20 @@ needs it), so a call may exceed the budget by one state's predecessor count; the
 time per call whatever the density of the transition graph.  ``sweep()`` without a budget drains
 the queue (e.g. between episodes).
 
-Hot-path tables are Python lists (a row ``max`` over 27 floats is ~3x faster than numpy's);
-``export`` and the properties hand out numpy arrays.
+The incremental backup and the sweep are compiled (``mas._sweep``, one call per ``update``); the
+tables are numpy arrays in the flat layout those kernels share with the model's entry table.  The
+results are bit-for-bit those of the earlier pure-Python planner (same operations in the same order;
+the queue pops in heapq's ``(-priority, state)`` order).  ``export`` and the properties hand out
+copies.
 """
 from __future__ import annotations
 
-import heapq
 import warnings
 
 import numpy as np
 from scipy import sparse
 
+from mas import _sweep
 from mas._snapshot import expect
 from mas.forward_model import ForwardModel
 
@@ -67,146 +70,136 @@ class Planner:
         self.model = model
         self.gamma, self.q_init = float(gamma), float(q_init)
         self.n_backups, self.theta = int(n_backups), float(theta)
-        S, A = model.n_states, model.n_actions
-        self._Q = [[self.q_init] * A for _ in range(S)]
-        self._V = [self.q_init] * S + [0.0]
-        self._U = list(self._V)
-        self._pw: list[dict[int, dict[int, float]]] = [{} for _ in range(S + 1)]
-        # pw[x][p][b] = gamma ** tau(p,b) * P(x|p,b): how a change of U(x) moves Q(p,b)
-        self._heap: list[tuple[float, int]] = []   # (-priority, state), lazily deduplicated
-        self._queued = [0.0] * (S + 1)             # highest priority a state is queued at (0 = not)
-        self._best = [0] * S                        # argmax_a Q(s, a), kept with V
+        self._allocate()
+        self._Q[...] = self.q_init
+        self._V[:-1] = self.q_init
+        self._U[:-1] = self.q_init
         self.backups = 0                            # Q-entry backups done by sweeps (a statistic)
         if model.total > 0:
             self.value_iteration()
 
+    def _allocate(self) -> None:
+        """Zeroed tables (layout: ``mas._sweep``) and their views; an empty queue."""
+        S, A = self.model.n_states, self.model.n_actions
+        SA = S * A
+        self._F = np.zeros(2 * SA + 3 * (S + 1))
+        self._I = np.zeros(3 * S + 4, dtype=np.int64)
+        self._heap = np.zeros((8 * (S + 1), 2))   # (priority, state); a state may be queued stale
+        self._views()
+
+    def _views(self) -> None:
+        S, A = self.model.n_states, self.model.n_actions
+        SA = S * A
+        F, I = self._F, self._I
+        self._Q = F[:SA].reshape(S, A)
+        self._coef = F[SA:2 * SA]                   # gamma ** tau(s,a) / n(s,a): weight of one count
+        self._V, self._U = F[2 * SA:2 * SA + S + 1], F[2 * SA + S + 1:2 * SA + 2 * S + 2]
+        self._queued = F[2 * SA + 2 * S + 2:]       # highest priority a state is queued at (0 = not)
+        self._best = I[:S]                          # argmax_a Q(s, a), kept with V
+        self._ctl = I[3 * S + 2:]                   # heap size, backups of the running sweep
+
+    def __getstate__(self) -> dict:
+        keep = ("_Q", "_coef", "_V", "_U", "_queued", "_best", "_ctl")   # views: a pickle would copy them apart
+        return {k: v for k, v in self.__dict__.items() if k not in keep}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._views()
+
     # ------------------------------------------------------------------ queries
     @property
     def Q(self) -> np.ndarray:
-        return np.array(self._Q)
+        return self._Q.copy()
 
     @property
     def V(self) -> np.ndarray:
         """V(s) = max_a Q(s,a) for s < S, and V(terminal) = 0."""
-        return np.array(self._V)
+        return self._V.copy()
 
     def q_values(self, s: int) -> list[float]:
-        """The live row Q(s, .) (do not modify)."""
-        return self._Q[s]
+        """The row Q(s, .) as a new list."""
+        return self._Q[s].tolist()
 
     def pending(self) -> int:
         """Number of queued (possibly stale) sweep entries."""
-        return len(self._heap)
+        return int(self._ctl[0])
 
     def greedy(self, s: int, rng=None) -> int:
-        return greedy_index(self._Q[s], rng)
+        return greedy_index(self._Q[s].tolist(), rng)
 
     def epsilon_greedy(self, s: int, epsilon: float, rng) -> int:
         if epsilon > 0 and rng.random() < epsilon:
             return int(rng.integers(self.model.n_actions))
-        return greedy_index(self._Q[s], rng)
+        return greedy_index(self._Q[s].tolist(), rng)
 
     # ---------------------------------------------------- incremental planning
-    def _recompute(self, sa: int) -> None:
-        """Exact backup of one visited (s,a) from U, refreshing its propagation weights."""
-        m = self.model
-        s, a = divmod(sa, m.n_actions)
-        n = float(m.n[s, a])
-        coef = self.gamma ** (float(m.tau_sum[s, a]) / n) / n
-        U, pw, terminal = self._U, self._pw, m.terminal
-        acc = 0.0
-        for x, c in m.successors(sa).items():
-            acc += c * U[x]
-            if x != terminal:
-                into = pw[x].get(s)
-                if into is None:
-                    into = pw[x][s] = {}
-                into[a] = coef * c
-        self._Q[s][a] = float(m.r_sum[s, a]) / n + coef * acc
-
-    def _refresh_state(self, s: int) -> None:
-        """Recompute V(s) = max_a Q(s,a) and queue s if its unpropagated change exceeds theta."""
-        row = self._Q[s]
-        v = max(row)
-        self._V[s] = v
-        self._best[s] = row.index(v)
-        prio = abs(v - self._U[s])
-        if prio > self.theta and prio > self._queued[s]:
-            self._queued[s] = prio
-            heapq.heappush(self._heap, (-prio, s))
-
     def update(self, s: int, a: int, max_backups: int | None = None) -> int:
         """Re-plan after the model changed at (s,a); returns the number of sweep backups done."""
-        self._recompute(int(s) * self.model.n_actions + int(a))
-        self._refresh_state(int(s))
-        return self.sweep(self.n_backups if max_backups is None else max_backups)
+        return self.update_index(int(s) * self.model.n_actions + int(a), max_backups)
+
+    def update_index(self, sa: int, max_backups: int | None = None) -> int:
+        """``update`` by the flat index ``sa = s * A + a``: recompute the visited (s,a) exactly from U,
+        refresh V(s), then sweep with the budget (``n_backups`` unless ``max_backups``)."""
+        m = self.model
+        limit = self.n_backups if max_backups is None else int(max_backups)
+        return self._finish(_sweep.update(self._F, self._I, self._heap, m._ent, m._cnt, m._heads,
+                                          m._stats, self.gamma, self.theta, sa, limit), limit)
 
     def sweep(self, max_backups: int | None = None) -> int:
         """Propagate queued value changes until ``max_backups`` Q entries were updated (None: converge).
 
         Returns the number of Q-entry backups done.  V(p) = max Q(p, .) is kept incrementally with
-        ``_best`` (the argmax): a full row max is needed only when the greedy action's value drops.
+        the argmax table: a full row max is needed only when the greedy action's value drops.
         """
-        heap, V, U, Q, pw = self._heap, self._V, self._U, self._Q, self._pw
-        best, queued, theta = self._best, self._queued, self.theta
-        pop, push = heapq.heappop, heapq.heappush
-        limit = len(V) * 1_000_000 if max_backups is None else max_backups
-        done = 0
-        while heap and done < limit:
-            x = pop(heap)[1]
-            queued[x] = 0.0
-            delta = V[x] - U[x]
-            if -theta <= delta <= theta:
-                continue                      # stale entry: x was propagated since it was queued
-            U[x] = V[x]
-            done += 1
-            for p, into in pw[x].items():     # predecessor state p, {action b: weight}
-                row, vp, bp, dropped = Q[p], V[p], best[p], False
-                for b, w in into.items():
-                    q = row[b] + w * delta
-                    row[b] = q
-                    if q >= vp:
-                        vp, bp, dropped = q, b, False
-                    elif b == bp:
-                        dropped = True        # the greedy action got worse: full row max below
-                if dropped:
-                    vp = max(row)
-                    bp = row.index(vp)
-                V[p], best[p] = vp, bp
-                done += len(into)
-                prio = abs(vp - U[p])
-                if prio > theta and prio > queued[p]:
-                    queued[p] = prio
-                    push(heap, (-prio, p))
-        if len(heap) > 4 * len(V):            # too many stale duplicates: rebuild
+        limit = len(self._V) * 1_000_000 if max_backups is None else int(max_backups)
+        self._ctl[1] = 0
+        return self._finish(self._drain(limit), limit)
+
+    def _drain(self, limit: int) -> int:
+        m = self.model
+        return _sweep.sweep(self._F, self._I, self._heap, m._ent, m._cnt, m._heads, m._stats,
+                            self.theta, limit)
+
+    def _finish(self, r: int, limit: int) -> int:
+        """Finish a kernel call: grow the heap and continue while it asks to, rebuild a queue that
+        holds too many stale duplicates; returns the backups done."""
+        while r == -1:
+            self._reserve(len(self._heap))
+            r = self._drain(limit)
+        if r < 0:
+            r = -2 - r
             self._rebuild_queue()
-        self.backups += done
-        return done
+        self.backups += r
+        return r
+
+    def _reserve(self, extra: int) -> None:
+        """Room for ``extra`` more heap entries beyond one state's pushes."""
+        size, need = int(self._ctl[0]), int(self._ctl[0]) + extra + len(self._V) + 1
+        if need > len(self._heap):
+            heap = np.zeros((max(need, 2 * len(self._heap)), 2))
+            heap[:size] = self._heap[:size]
+            self._heap = heap
 
     def _rebuild_weights(self) -> None:
-        """Propagation weights pw[x][p][b] = gamma ** tau(p,b) * P(x|p,b) from the whole model."""
+        """Count weights gamma ** tau(s,a) / n(s,a) of the whole model (0 where unvisited)."""
         m = self.model
-        S, A = m.n_states, m.n_actions
         n = m.n.ravel()
         safe_n = np.where(n > 0, n, 1.0)
-        coef = np.where(n > 0, self.gamma ** (m.tau_sum.ravel() / safe_n) / safe_n, 0.0)
-        sa, s2, c = m.triplets()
-        self._pw = pw = [{} for _ in range(S + 1)]
-        for k, x, w in zip(sa.tolist(), s2.tolist(), (coef[sa] * c).tolist()):
-            if x != S:
-                p, b = divmod(k, A)
-                pw[x].setdefault(p, {})[b] = w
+        self._coef[:] = np.where(n > 0, self.gamma ** (m.tau_sum.ravel() / safe_n) / safe_n, 0.0)
 
     def _rebuild_queue(self) -> None:
         """Re-derive the argmax table and the queue (one entry per state above theta) from Q, V, U."""
-        Q = np.array(self._Q)
-        self._best = Q.argmax(axis=1).tolist()
-        prio = np.abs(np.array(self._V) - np.array(self._U))
+        self._best[:] = self._Q.argmax(axis=1)
+        prio = np.abs(self._V - self._U)
         prio[prio <= self.theta] = 0.0
-        self._queued = prio.tolist()
+        self._queued[:] = prio
         idx = np.flatnonzero(prio)
-        self._heap = [(-float(prio[i]), int(i)) for i in idx]
-        heapq.heapify(self._heap)
+        idx = idx[np.lexsort((idx, -prio[idx]))]   # sorted by (-priority, state): a valid heap
+        self._ctl[0] = 0
+        self._reserve(len(idx))
+        self._heap[:len(idx), 0] = prio[idx]
+        self._heap[:len(idx), 1] = idx
+        self._ctl[0] = len(idx)
 
     # --------------------------------------------------------- full planning
     def value_iteration(self, tol: float | None = None, max_iter: int = 100_000) -> int:
@@ -225,7 +218,7 @@ class Planner:
         P = sparse.csr_matrix((c / safe_n[sa], (sa, s2)), shape=(S * A, S + 1))
         R = np.where(visited, m.r_sum.ravel() / safe_n, self.q_init)
         disc = np.where(visited, self.gamma ** (m.tau_sum.ravel() / safe_n), 0.0)
-        V = np.array(self._V)
+        V = self._V.copy()
         for it in range(1, max_iter + 1):
             Q = R + disc * (P @ V)
             Q[~visited] = self.q_init
@@ -236,8 +229,8 @@ class Planner:
                 break
         else:
             warnings.warn(f"value iteration did not converge in {max_iter} iterations (diff {diff:g})")
-        self._Q = Q.reshape(S, A).tolist()
-        self._V, self._U = V.tolist(), U.tolist()
+        self._Q[...] = Q.reshape(S, A)
+        self._V[:], self._U[:] = V, U
         self._rebuild_weights()
         self._rebuild_queue()
         return it
@@ -256,11 +249,12 @@ class Planner:
         planner.model = model
         planner.gamma, planner.q_init = float(snap["gamma"]), float(snap["q_init"])
         planner.n_backups, planner.theta = int(snap["n_backups"]), float(snap["theta"])
-        planner._Q = np.asarray(snap["Q"], dtype=float).reshape(model.n_states, model.n_actions).tolist()
-        planner._V = np.asarray(snap["V"], dtype=float).tolist()
-        planner._U = np.asarray(snap["U"], dtype=float).tolist()
-        if not len(planner._V) == len(planner._U) == model.n_states + 1:
+        V, U = np.asarray(snap["V"], dtype=float), np.asarray(snap["U"], dtype=float)
+        if not len(V) == len(U) == model.n_states + 1:
             raise ValueError(f"{cls.KIND} snapshot V/U must have n_states + 1 entries")
+        planner._allocate()
+        planner._Q[...] = np.asarray(snap["Q"], dtype=float).reshape(model.n_states, model.n_actions)
+        planner._V[:], planner._U[:] = V, U
         planner.backups = 0
         planner._rebuild_weights()
         planner._rebuild_queue()
@@ -279,12 +273,10 @@ class Planner:
         snap = expect(other_snapshot, self.KIND, n_states=self.model.n_states,
                       n_actions=self.model.n_actions)
         if changed is not None and len(changed) <= 0.1 * np.count_nonzero(self.model.n):
-            A = self.model.n_actions
-            for sa in np.asarray(changed).tolist():
-                self._recompute(sa)
-            for s in {sa // A for sa in np.asarray(changed).tolist()}:
-                self._refresh_state(s)
+            m = self.model
+            self._reserve(len(self._V))
+            _sweep.recompute(self._F, self._I, self._heap, m._ent, m._cnt, m._heads, m._stats,
+                             self.gamma, self.theta, np.array(changed, dtype=np.int64).ravel())
             return self.sweep()
-        V = (np.array(self._V) + np.asarray(snap["V"], dtype=float)) / 2.0
-        self._V = V.tolist()
+        self._V[:] = (self._V + np.asarray(snap["V"], dtype=float)) / 2.0
         return self.value_iteration()

@@ -75,3 +75,76 @@ def test_invalid_inputs_rejected():
     with pytest.raises(ValueError):
         m.update(0, 0, 0.0, 1, tau=0.0)
     assert m.total == 0 and m.visits(0, 0) == 0
+
+
+def test_entry_table_grows_and_keeps_first_count_order():
+    m = ForwardModel(50, 3)
+    rng = np.random.default_rng(0)
+    want: dict[int, dict[int, float]] = {}
+    for _ in range(2000):                            # far past the initial 16 entries
+        s, a, s2, w = int(rng.integers(50)), int(rng.integers(3)), int(rng.integers(50)), float(rng.random() + 0.1)
+        done = rng.random() < 0.05
+        m.update(s, a, 0.0, s2, weight=w, done=done)
+        row = want.setdefault(s * 3 + a, {})
+        key = m.terminal if done else s2
+        row[key] = row.get(key, 0.0) + w
+    for sa in range(150):
+        assert list(m.successors(sa).items()) == list(want.get(sa, {}).items())   # order and exact sums
+    for x in range(51):
+        assert m.predecessors(x) == {sa for sa, row in want.items() if x in row}
+    sa, s2, c = m.triplets()
+    assert list(zip(sa.tolist(), s2.tolist(), c.tolist())) == [(k, x, want[k][x]) for k in sorted(want)
+                                                               for x in sorted(want[k])]
+
+
+def test_vectorised_merge_equals_adding_the_counts_one_by_one():
+    rng = np.random.default_rng(1)
+    base, one_by_one = ForwardModel(8, 2), ForwardModel(8, 2)
+    for _ in range(60):
+        t = (int(rng.integers(8)), int(rng.integers(2)), 1.0, int(rng.integers(8)), 1.0, bool(rng.random() < 0.1))
+        base.update(*t)
+        one_by_one.update(*t)
+    other = ForwardModel(8, 2)
+    for _ in range(80):
+        other.update(int(rng.integers(8)), int(rng.integers(2)), 0.5, int(rng.integers(8)), 2.0)
+    snap = other.export()
+    # unsorted, with a repeated (sa, s2): the merge must add in the given order like a loop would
+    perm = rng.permutation(len(snap["next_sa"]))
+    snap = dict(snap, next_sa=np.append(snap["next_sa"][perm], snap["next_sa"][perm[0]]),
+                next_s2=np.append(snap["next_s2"][perm], snap["next_s2"][perm[0]]),
+                next_count=np.append(snap["next_count"][perm], 0.125))
+    changed = base.merge(snap)
+    one_by_one.n += snap["n"]
+    one_by_one.r_sum += snap["r_sum"]
+    one_by_one.tau_sum += snap["tau_sum"]
+    for sa, s2, c in zip(snap["next_sa"].tolist(), snap["next_s2"].tolist(), snap["next_count"].tolist()):
+        one_by_one._add_count(sa, s2, c)
+    np.testing.assert_array_equal(changed, np.unique(snap["next_sa"]))
+    for sa in range(16):
+        assert list(base.successors(sa).items()) == list(one_by_one.successors(sa).items())
+    for x in range(9):
+        assert base.predecessors(x) == one_by_one.predecessors(x)
+    assert base.prob(*divmod(int(snap["next_sa"][perm[0]]), 2), int(snap["next_s2"][perm[0]])) == \
+        one_by_one.prob(*divmod(int(snap["next_sa"][perm[0]]), 2), int(snap["next_s2"][perm[0]]))
+    fresh = ForwardModel.from_snapshot(base.export())
+    for a, b in zip(fresh.triplets(), base.triplets()):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_merge_accepts_read_only_snapshot_arrays():
+    m = ForwardModel(3, 2)
+    m.update(0, 0, 1.0, 1)
+    snap = m.export()
+    for v in snap.values():
+        if isinstance(v, np.ndarray):
+            v.flags.writeable = False                  # e.g. arrays from Ray's object store
+    clone = ForwardModel.from_snapshot(snap)
+    clone.merge(snap)
+    assert clone.successors(0) == {1: 2.0}
+
+
+def test_prob_of_an_out_of_range_next_state_is_the_prior():
+    m = ForwardModel(3, 2)
+    m.update(0, 1, 0.0, 0, done=True)                # entry (sa=1, terminal)
+    m.update(1, 0, 0.0, 0)                           # entry (sa=2, s'=0): key 2 * 4 + 0
+    assert m.prob(1, 0, -1) == m.prob(0, 1, 4) == pytest.approx(0.25 / 2)   # no aliasing of keys

@@ -138,3 +138,181 @@ def test_invalid_hyperparameters():
         Planner(ForwardModel(2, 2), gamma=1.0)
     with pytest.raises(ValueError):
         Planner(ForwardModel(2, 2), theta=0.0)
+
+
+# ----------------------------------------------------------------- the compiled planner is exact
+class ReferencePlanner:
+    """The pure-Python prioritized sweeping that ``mas._sweep`` replaced (heapq, dict weights).
+
+    The compiled planner must reproduce its Q, V, U, queue sizes and backup counts bit for bit."""
+
+    def __init__(self, model, gamma, q_init, n_backups, theta):
+        import heapq
+        self.heapq, self.m = heapq, model
+        self.gamma, self.n_backups, self.theta = gamma, n_backups, theta
+        S, A = model.n_states, model.n_actions
+        self.Q = [[q_init] * A for _ in range(S)]
+        self.V = [q_init] * S + [0.0]
+        self.U = list(self.V)
+        self.pw = [{} for _ in range(S + 1)]
+        self.heap, self.queued, self.best = [], [0.0] * (S + 1), [0] * S
+
+    def recompute(self, sa):
+        m = self.m
+        s, a = divmod(sa, m.n_actions)
+        n = float(m.n[s, a])
+        coef = self.gamma ** (float(m.tau_sum[s, a]) / n) / n
+        acc = 0.0
+        for x, c in m.successors(sa).items():
+            acc += c * self.U[x]
+            if x != m.terminal:
+                self.pw[x].setdefault(s, {})[a] = coef * c
+        self.Q[s][a] = float(m.r_sum[s, a]) / n + coef * acc
+
+    def refresh(self, s):
+        row = self.Q[s]
+        v = max(row)
+        self.V[s], self.best[s] = v, row.index(v)
+        prio = abs(v - self.U[s])
+        if prio > self.theta and prio > self.queued[s]:
+            self.queued[s] = prio
+            self.heapq.heappush(self.heap, (-prio, s))
+
+    def update(self, sa):
+        self.recompute(sa)
+        self.refresh(sa // self.m.n_actions)
+        return self.sweep(self.n_backups)
+
+    def sweep(self, limit=None):
+        V, U, Q, heap, theta = self.V, self.U, self.Q, self.heap, self.theta
+        limit = len(V) * 1_000_000 if limit is None else limit
+        done = 0
+        while heap and done < limit:
+            x = self.heapq.heappop(heap)[1]
+            self.queued[x] = 0.0
+            delta = V[x] - U[x]
+            if -theta <= delta <= theta:
+                continue
+            U[x] = V[x]
+            done += 1
+            for p, into in self.pw[x].items():
+                row, vp, bp, dropped = Q[p], V[p], self.best[p], False
+                for b, w in into.items():
+                    q = row[b] + w * delta
+                    row[b] = q
+                    if q >= vp:
+                        vp, bp, dropped = q, b, False
+                    elif b == bp:
+                        dropped = True
+                if dropped:
+                    vp = max(row)
+                    bp = row.index(vp)
+                V[p], self.best[p] = vp, bp
+                done += len(into)
+                prio = abs(vp - U[p])
+                if prio > theta and prio > self.queued[p]:
+                    self.queued[p] = prio
+                    self.heapq.heappush(heap, (-prio, p))
+        if len(heap) > 4 * len(V):
+            prio = np.abs(np.array(V) - np.array(U))
+            prio[prio <= theta] = 0.0
+            self.queued = prio.tolist()
+            self.best = np.array(Q).argmax(axis=1).tolist()
+            self.heap = [(-float(prio[i]), int(i)) for i in np.flatnonzero(prio)]
+            self.heapq.heapify(self.heap)
+        return done
+
+
+def _random_stream(seed, n=2500):
+    rng = np.random.default_rng(seed)
+    S, A = int(rng.integers(3, 30)), int(rng.integers(1, 6))
+    mdp = TabularMDP.random(S, A, k=int(rng.integers(1, 5)), rng=rng, p_done=0.05)
+    taus = rng.choice([1.0, 2.0, 3.5], size=n)
+    weights = rng.choice([1.0, 0.5, 0.25], size=n) if seed % 2 else np.ones(n)
+    stream = [(s, a, r, s2, float(tau), done) for (s, a, r, s2, _, done), tau in zip(mdp.transitions(n, rng), taus)]
+    return S, A, stream, weights.tolist()
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_compiled_sweeping_is_bit_identical_to_the_python_reference(seed):
+    S, A, stream, weights = _random_stream(seed)
+    kw = dict(gamma=GAMMA, q_init=[0.0, 1.5][seed % 2], n_backups=int(seed * 3), theta=[1e-9, 1e-4][seed % 2 == 0])
+    module = LearningModule(S, A, **kw)
+    ref = ReferencePlanner(module.model, kw["gamma"], kw["q_init"], kw["n_backups"], kw["theta"])
+    for k, (t, w) in enumerate(zip(stream, weights)):
+        sa = module.model.update(t[0], t[1], t[2], t[3], t[4], t[5], w)
+        assert module.planner.update_index(sa) == ref.update(sa)
+        assert module.planner.pending() == len(ref.heap)
+        if k % 400 == 399:
+            assert module.replan() == ref.sweep()
+    assert module.planner.Q.tobytes() == np.array(ref.Q).tobytes()
+    assert module.planner.V.tobytes() == np.array(ref.V).tobytes()
+    assert module.planner.export()["U"].tobytes() == np.array(ref.U).tobytes()
+    assert module.planner.backups > 0
+
+
+def test_heap_growth_continues_the_sweep_exactly():
+    S, A, stream, _ = _random_stream(5, n=3000)
+    small, big = (LearningModule(S, A, gamma=GAMMA, n_backups=0, theta=1e-12) for _ in range(2))
+    for t in stream:
+        small.observe(t)
+        big.observe(t)
+    size = big.planner.pending()
+    assert size > S + 2                                # n_backups=0: only the drain below sweeps
+    small.planner._heap = small.planner._heap[:size + S + 1].copy()   # room for one state's pushes
+    assert small.replan() == big.replan() > 0
+    assert len(small.planner._heap) > size + S + 1     # it grew
+    assert small.planner.Q.tobytes() == big.planner.Q.tobytes()
+    assert small.planner.pending() == big.planner.pending() == 0
+
+
+def test_snapshot_round_trip_and_pickle_keep_the_tables_live():
+    import pickle
+    S, A, stream, weights = _random_stream(3)
+    module = LearningModule(S, A, gamma=GAMMA, n_backups=5, theta=1e-9)
+    for t, w in zip(stream[:1500], weights):
+        module.observe(t, weight=w)
+    clone = LearningModule.from_snapshot(module.export())
+    for name in ("Q", "V"):
+        assert getattr(clone.planner, name).tobytes() == getattr(module.planner, name).tobytes()
+    assert clone.planner.export()["U"].tobytes() == module.planner.export()["U"].tobytes()
+    assert all(np.array_equal(x, y) for x, y in zip(clone.model.triplets(), module.model.triplets()))
+    copy = pickle.loads(pickle.dumps(module))
+    for t in stream[1500:]:
+        module.observe(t)
+        copy.observe(t)                                # the unpickled views still share the kernels' arrays
+    module.replan()
+    copy.replan()
+    assert copy.planner.Q.tobytes() == module.planner.Q.tobytes()
+    assert copy.model.n.tobytes() == module.model.n.tobytes() and copy.model.total == module.model.total
+    assert np.abs(copy.planner.Q - clone.planner.Q).max() > 0   # it did keep learning
+
+
+def test_loads_a_hand_made_snapshot_of_the_unchanged_format():
+    # the dict an older version exported for MDP (format unchanged: versioned artifacts must load)
+    S, A = 3, 2
+    counts = {(0, 1): 2.0, (0, 0): 1.0, (1, 2): 1.0, (2, 0): 1.0, (2, 2): 3.0, (3, 3): 1.0, (4, 2): 1.0,
+              (5, 0): 1.0, (5, 3): 1.0}
+    keys = sorted(counts)
+    n, r_sum, tau_sum = np.zeros((S, A)), np.zeros((S, A)), np.zeros((S, A))
+    for (s, a), (outs, r) in MDP.items():
+        c = sum(k for _, k in outs)
+        n[s, a], r_sum[s, a], tau_sum[s, a] = c, r * c, c
+    model_snap = {"kind": "ForwardModel", "n_states": S, "n_actions": A, "prior": 1.0, "total": float(n.sum()),
+                  "n": n, "r_sum": r_sum, "tau_sum": tau_sum,
+                  "next_sa": np.array([k[0] for k in keys]), "next_s2": np.array([k[1] for k in keys]),
+                  "next_count": np.array([counts[k] for k in keys])}
+    reference = Planner(fill(ForwardModel(S, A)), gamma=GAMMA, theta=1e-9)
+    snap = {"kind": "LearningModule", "n_states": S, "n_actions": A, "model": model_snap,
+            "planner": {"kind": "Planner", "n_states": S, "n_actions": A, "gamma": GAMMA, "q_init": 0.0,
+                        "n_backups": 30, "theta": 1e-9, "Q": reference.Q, "V": reference.V,
+                        "U": reference.export()["U"]}}
+    module = LearningModule.from_snapshot(snap)
+    assert module.model.successors(0) == {1: 2.0, 0: 1.0}
+    assert module.model.predecessors(2) == {1, 2, 4} and module.model.predecessors(3) == {3, 5}
+    assert module.model.prob(1, 0, 2) == pytest.approx(3.25 / 5)
+    np.testing.assert_array_equal(module.planner.Q, reference.Q)
+    np.testing.assert_array_equal(module.planner.V, reference.V)
+    for k, v in model_snap.items():
+        got = module.model.export()[k]
+        assert np.array_equal(got, v) if isinstance(v, np.ndarray) else got == v
