@@ -1,11 +1,16 @@
 """Compiled (numba) loops of the hot path: the per-robot command limits of `World.step`, the scripted
-players' `go_to_gazing`, and the formation searches of `assign_slots` / `mark_pairs`.
+players' `go_to_gazing`, the formation searches of `assign_slots` / `mark_pairs`, and for the 5-on-4
+game the whole of each per-frame script: the passer's macro action (`passer_command`), every other
+robot's command (`offense_commands`), the replan (`offense_plan`) and the nine observations
+(`offense_observations`).
 
 As Python these loops cost ~9k instructions per robot per frame (the limits in each robot's own
 frame, the gazing drive) and ~50k per replan (each search); a call here costs ~6k (callgrind), most
-of it numba's argument dispatch. The expressions keep the Python versions' operation order, and
-numba's default (no fastmath) allows no reassociation or fused multiply-add, so results are bit-for-bit
-those of the plain-float loops they replace.
+of it numba's argument dispatch, hence one call per job and frame rather than one per robot. The
+expressions keep the Python versions' operation order, and numba's default (no fastmath) allows no
+reassociation or fused multiply-add, so results are bit-for-bit those of the plain-float code they
+replace; `math.hypot` is `py_hypot` (CPython's algorithm: libm's hypot, numba's, can differ in the
+last bit) and `x ** 2` is `x ** two` with `two` = 2.0 passed at run time (see below).
 
 Signatures are explicit, so each kernel is compiled (or loaded from numba's on-disk cache) once, at
 import, and a call with other array types fails loudly instead of compiling a second version.
@@ -17,91 +22,6 @@ import math
 
 from numba import njit
 import numpy as np
-
-# limits: [max_speed, max_speed², max_accel·dt, (max_accel·dt)², max_turn, max_turn_accel·dt]
-_SIGNATURE = "void(float64[::1], float64[:, ::1], float64[:, ::1], float64[::1], float64, float64, float64)"
-
-
-@njit(_SIGNATURE, cache=True)
-def body_velocities(state, commands, out, limits, ball_vx, ball_vy, ball_w):
-    """Write next velocities (vx, vy, w) per body into `out`: robots from `commands`, then the ball.
-
-    state: flat pymunk.batch layout, 6 floats per body (angle, x, y, vx, vy, w), robots first.
-    commands: (n, 3) desired (xd, yd, wd) per robot in its own frame. The ball's row is given.
-    """
-    vmax, vmax2, acc, acc2, wmax, wacc = limits[0], limits[1], limits[2], limits[3], limits[4], limits[5]
-    n = commands.shape[0]
-    for i in range(n):
-        j = 6 * i
-        th, cvx, cvy, cw = state[j], state[j + 3], state[j + 4], state[j + 5]
-        xd, yd, wd = commands[i, 0], commands[i, 1], commands[i, 2]
-        sp2 = xd * xd + yd * yd
-        if sp2 > vmax2:
-            f = vmax / math.sqrt(sp2)
-            xd, yd = xd * f, yd * f
-        c, si = math.cos(th), math.sin(th)
-        dvx, dvy = c * xd - si * yd - cvx, si * xd + c * yd - cvy
-        dv2 = dvx * dvx + dvy * dvy
-        if dv2 > acc2:
-            f = acc / math.sqrt(dv2)
-            dvx, dvy = dvx * f, dvy * f
-        wd = (wmax if wd > wmax else -wmax if wd < -wmax else wd) - cw
-        wd = wacc if wd > wacc else -wacc if wd < -wacc else wd
-        out[i, 0], out[i, 1], out[i, 2] = cvx + dvx, cvy + dvy, cw + wd
-    out[n, 0], out[n, 1], out[n, 2] = ball_vx, ball_vy, ball_w
-
-
-# The formation kernels take `two` = 2.0 at run time: with a literal exponent LLVM turns pow(x, 2.0)
-# into x * x, which differs from CPython's `x ** 2` (libm pow) in the last bit for ~0.1 % of x.
-@njit("int64(float64[::1], int64, int64[:, :, ::1], int64[::1], float64)", cache=True)
-def best_assignment(xy, k, perms, nperms, two):
-    """Row p of perms[k, :nperms[k], :k] (maps of k positions onto 4 slots, `formation.PERM_TABLE`) of
-    least total squared distance, the first on ties. xy: the k positions, then the 4 slots, as flat
-    (x, y) pairs (see `formation.assign_slots`)."""
-    c = np.empty(4 * k)
-    for j in range(k):
-        x, y = xy[2 * j], xy[2 * j + 1]
-        for m in range(4):
-            c[4 * j + m] = (xy[2 * (k + m)] - x) ** two + (xy[2 * (k + m) + 1] - y) ** two
-    best, arg = math.inf, 0
-    for p in range(nperms[k]):
-        t = 0.0
-        for j in range(k):  # left to right, as the Python sums did (0.0 + x == x for costs >= 0)
-            t = c[4 * j + perms[k, p, j]] if j == 0 else t + c[4 * j + perms[k, p, j]]
-        if t < best:
-            best, arg = t, p
-    return arg
-
-
-@njit("void(float64[::1], int64, int64, float64, int64[::1])", cache=True)
-def nearest_pairs(xy, nd, nr, two, out):
-    """out[d] = receiver defender d blocks, nearest pairs first (see `formation.mark_pairs`).
-    xy: nd defenders, then nr receivers, as flat (x, y) pairs."""
-    m = nd * nr
-    key = np.empty(m)
-    order = np.empty(m, np.int64)
-    for d in range(nd):
-        x, y = xy[2 * d], xy[2 * d + 1]
-        for r in range(nr):
-            key[d * nr + r] = (x - xy[2 * (nd + r)]) ** two + (y - xy[2 * (nd + r) + 1]) ** two
-    for a in range(m):  # stable insertion sort: equal distances keep (d, r) order, as tuples sort
-        b = a
-        while b > 0 and key[order[b - 1]] > key[a]:
-            order[b] = order[b - 1]
-            b -= 1
-        order[b] = a
-    taken = np.zeros(nr, np.bool_)
-    out[:] = -1
-    for q in range(m):
-        d, r = order[q] // nr, order[q] % nr
-        if out[d] < 0 and not taken[r]:
-            out[d] = r
-            taken[r] = True
-    for q in range(m):
-        d = order[q] // nr
-        if out[d] < 0:
-            out[d] = order[q] % nr
-
 
 # ------------------------------------------------------------------ CPython's math.hypot, bit for bit
 # libm's hypot (what numba's math.hypot calls) and CPython's differ in the last bit now and then;
@@ -156,6 +76,98 @@ def py_hypot(x, y):
     x = csum - 1.0 + (frac1 + frac2)
     h += x / (2.0 * h)
     return h / scale
+
+
+# limits: [max_speed, max_speed², max_accel·dt, (max_accel·dt)², max_turn, max_turn_accel·dt,
+#          ball_rolling_decel·dt]
+_SIGNATURE = "void(float64[::1], float64[:, ::1], float64[:, ::1], float64[::1], float64, float64, float64)"
+
+
+@njit(_SIGNATURE, cache=True)
+def body_velocities(state, commands, out, limits, ball_vx, ball_vy, ball_w):
+    """Write next velocities (vx, vy, w) per body into `out`: robots from `commands`, then the ball.
+
+    state: flat pymunk.batch layout, 6 floats per body (angle, x, y, vx, vy, w), robots first.
+    commands: (n, 3) desired (xd, yd, wd) per robot in its own frame. The ball's (vx, vy, w) is its
+    velocity now (as `World.s` has it), slowed here by the rolling deceleration.
+    """
+    vmax, vmax2, acc, acc2, wmax, wacc = limits[0], limits[1], limits[2], limits[3], limits[4], limits[5]
+    n = commands.shape[0]
+    for i in range(n):
+        j = 6 * i
+        th, cvx, cvy, cw = state[j], state[j + 3], state[j + 4], state[j + 5]
+        xd, yd, wd = commands[i, 0], commands[i, 1], commands[i, 2]
+        sp2 = xd * xd + yd * yd
+        if sp2 > vmax2:
+            f = vmax / math.sqrt(sp2)
+            xd, yd = xd * f, yd * f
+        c, si = math.cos(th), math.sin(th)
+        dvx, dvy = c * xd - si * yd - cvx, si * xd + c * yd - cvy
+        dv2 = dvx * dvx + dvy * dvy
+        if dv2 > acc2:
+            f = acc / math.sqrt(dv2)
+            dvx, dvy = dvx * f, dvy * f
+        wd = (wmax if wd > wmax else -wmax if wd < -wmax else wd) - cw
+        wd = wacc if wd > wacc else -wacc if wd < -wacc else wd
+        out[i, 0], out[i, 1], out[i, 2] = cvx + dvx, cvy + dvy, cw + wd
+    bs = py_hypot(ball_vx, ball_vy)  # constant rolling deceleration until the ball stops
+    k = 0.0
+    if bs > 1e-9:
+        k = bs - limits[6]
+        k = (k if k > 0.0 else 0.0) / bs
+    out[n, 0], out[n, 1], out[n, 2] = ball_vx * k, ball_vy * k, ball_w * 0.9
+
+
+# The formation kernels take `two` = 2.0 at run time: with a literal exponent LLVM turns pow(x, 2.0)
+# into x * x, which differs from CPython's `x ** 2` (libm pow) in the last bit for ~0.1 % of x.
+@njit("int64(float64[::1], int64, int64[:, :, ::1], int64[::1], float64)", cache=True)
+def best_assignment(xy, k, perms, nperms, two):
+    """Row p of perms[k, :nperms[k], :k] (maps of k positions onto 4 slots, `formation.PERM_TABLE`) of
+    least total squared distance, the first on ties. xy: the k positions, then the 4 slots, as flat
+    (x, y) pairs (see `formation.assign_slots`)."""
+    c = np.empty(4 * k)
+    for j in range(k):
+        x, y = xy[2 * j], xy[2 * j + 1]
+        for m in range(4):
+            c[4 * j + m] = (xy[2 * (k + m)] - x) ** two + (xy[2 * (k + m) + 1] - y) ** two
+    best, arg = math.inf, 0
+    for p in range(nperms[k]):
+        t = 0.0
+        for j in range(k):  # left to right, as the Python sums did (0.0 + x == x for costs >= 0)
+            t = c[4 * j + perms[k, p, j]] if j == 0 else t + c[4 * j + perms[k, p, j]]
+        if t < best:
+            best, arg = t, p
+    return arg
+
+
+@njit("void(float64[::1], int64, int64, float64, int64[::1])", cache=True)
+def nearest_pairs(xy, nd, nr, two, out):
+    """out[d] = receiver defender d blocks, nearest pairs first (see `formation.mark_pairs`).
+    xy: nd defenders, then nr receivers, as flat (x, y) pairs."""
+    m = nd * nr
+    key = np.empty(m)
+    order = np.empty(m, np.int64)
+    for d in range(nd):
+        x, y = xy[2 * d], xy[2 * d + 1]
+        for r in range(nr):
+            key[d * nr + r] = (x - xy[2 * (nd + r)]) ** two + (y - xy[2 * (nd + r) + 1]) ** two
+    for a in range(m):  # stable insertion sort: equal distances keep (d, r) order, as tuples sort
+        b = a
+        while b > 0 and key[order[b - 1]] > key[a]:
+            order[b] = order[b - 1]
+            b -= 1
+        order[b] = a
+    taken = np.zeros(nr, np.bool_)
+    out[:] = -1
+    for q in range(m):
+        d, r = order[q] // nr, order[q] % nr
+        if out[d] < 0 and not taken[r]:
+            out[d] = r
+            taken[r] = True
+    for q in range(m):
+        d = order[q] // nr
+        if out[d] < 0:
+            out[d] = order[q] % nr
 
 
 # ------------------------------------------------------------------ the 5-on-4 game's scripted players
@@ -228,7 +240,7 @@ def around_area(x, y, tx, ty, x_in, y_in, margin):
 
 # consts of `offense_commands` (see `Offense5on4Env.__init__`)
 (K_VMAX, K_POS_GAIN, K_TURN_GAIN, K_GX, K_STOP, K_GAP, K_X_IN, K_Y_IN, K_DEPTH_PAD, K_HALF_LENGTH,
- K_PAD, K_N) = range(12)
+ K_PAD, K_REACH, K_HOLDING, K_KICK_SPEED, K_PASS_LEAD, K_SHOOT_DISTANCE, K_SHOT_RANGE, K_PRESS2, K_N) = range(19)
 
 
 @njit("void(float64[::1], float64[:, ::1], int64[::1], float64[:, ::1], int64[::1], int64[:, ::1], float64[::1], "
@@ -542,3 +554,72 @@ def offense_plan(state, slot, marks, icpt_xy, go_until, perms, nperms, k, passer
     for q in range(3):
         marks[q, 0], marks[q, 1] = blockers[q], receivers[pairs[q]]
     return icpt
+
+
+@njit("int64(float64[::1], float64[:, ::1], float64[::1], int64, float64, float64, float64, float64, int64)",
+      cache=True)
+def _approach_and_kick(state, out, k, i, tx, ty, bx, by, ball_mode):
+    """`behaviours.approach_and_kick`: out[i], returns the ball mode."""
+    vmax, pg, tg = k[K_VMAX], k[K_POS_GAIN], k[K_TURN_GAIN]
+    th, x, y = state[6 * i], state[6 * i + 1], state[6 * i + 2]
+    aim = math.atan2(ty - by, tx - bx)
+    ux, uy = math.cos(aim), math.sin(aim)
+    rx, ry = x - bx, y - by
+    along, lateral = rx * ux + ry * uy, -rx * uy + ry * ux
+    reach = k[K_REACH]
+    if along < -reach * 0.8 and abs(lateral) < 0.08 and abs(_wrap(aim - th)) < 0.15:  # lined up
+        _go_to(state, out, i, bx + ux * 0.3, by + uy * 0.3, aim, vmax, pg, tg)
+        return ball_mode
+    stage = reach + 0.25
+    if along > -reach or abs(lateral) > 0.3:
+        phi = math.atan2(ry, rx)
+        side = 1.0 if _wrap(phi - (aim + math.pi)) < 0 else -1.0
+        step = abs(_wrap(phi - (aim + math.pi)))
+        if not step < 0.9:
+            step = 0.9
+        phi2 = phi + side * step
+        _go_to(state, out, i, bx + stage * math.cos(phi2), by + stage * math.sin(phi2), math.atan2(by - y, bx - x),
+               vmax, pg, tg)
+        return 0
+    _go_to(state, out, i, bx - ux * (reach + 0.05), by - uy * (reach + 0.05), aim, 0.8, pg, tg)
+    return 0
+
+
+@njit("int64(float64[::1], float64[:, ::1], float64[::1], int64, int64, int64, float64, float64, float64, float64, "
+      "boolean, boolean, float64)", cache=True)
+def passer_command(state, out, k, i, kind, r, tx, ty, bx, by, in_region, last_touch, two):
+    """The 5-on-4 passer's macro action, one frame (`Offense5on4Env._macro`): out[i], returns the ball
+    mode. kind 0: pass to robot r (led by its velocity); 1: dribble toward (tx, ty), or -1 (nothing
+    written) when it is time to shoot; 2: `turn_and_kick` toward (tx, ty). in_region: the ball is in
+    robot i's kick region; last_touch: robot i touched it last."""
+    th, x, y = state[6 * i], state[6 * i + 1], state[6 * i + 2]
+    if kind == 0:
+        rx, ry = state[6 * r + 1], state[6 * r + 2]
+        lead = k[K_PASS_LEAD] * py_hypot(rx - x, ry - y) / k[K_KICK_SPEED]
+        tx, ty = rx + state[6 * r + 3] * lead, ry + state[6 * r + 4] * lead
+    elif kind == 1:
+        dist = py_hypot(tx - x, y)
+        pressed = False
+        if dist < k[K_SHOT_RANGE]:
+            for d in range(5, 9):
+                if (state[6 * d + 1] - x) ** two + (state[6 * d + 2] - y) ** two < k[K_PRESS2]:
+                    pressed = True
+                    break
+        if dist < k[K_SHOOT_DISTANCE] or pressed:
+            return -1
+        # behaviours.dribble_to
+        if in_region or last_touch and py_hypot(bx - x, by - y) < k[K_HOLDING]:
+            _go_to(state, out, i, tx, ty, math.atan2(ty - y, tx - x), 0.9 * k[K_VMAX], k[K_POS_GAIN],
+                   k[K_TURN_GAIN])
+            return 2
+        return _approach_and_kick(state, out, k, i, tx, ty, bx, by, 2)
+    # behaviours.turn_and_kick (has_ball first)
+    dx, dy = bx - x, by - y
+    d2 = dx * dx + dy * dy
+    reach = k[K_HOLDING]
+    if not (d2 < reach * reach and math.cos(th) * dx + math.sin(th) * dy > 0.8 * math.sqrt(d2)):
+        return _approach_and_kick(state, out, k, i, tx, ty, bx, by, 1)
+    aim = math.atan2(ty - y, tx - x)
+    mode = 1 if abs(_wrap(aim - th)) < 0.08 else 2
+    _go_to(state, out, i, x, y, aim, k[K_VMAX], k[K_POS_GAIN], k[K_TURN_GAIN])
+    return mode

@@ -102,9 +102,11 @@ Reset options: {"trial": k} sets the trial counter; {"scene": {"offense": 5 × (
     (scripted test situations). Other reset keys are ignored (PettingZoo's API test passes arbitrary
     ones); construction options, by contrast, are all checked.
 
-Speed: per-frame work is plain-float math on `World.s`; formation slots, defence roles, marking pairs
-and the interception point are replanned every `script_period` frames (default 3: 10 Hz) and right
-after every kick; observations are computed only at decisions.
+Speed: formation slots, defence roles, marking pairs and the interception point are replanned every
+`script_period` frames (default 3: 10 Hz) and right after every kick; observations are computed only
+at decisions. Each of these, and each frame's commands, is one compiled call (`envs.kernels`) on the
+world's state array, bit-for-bit the plain-float Python it replaced (`envs.behaviours`,
+`envs.formation`, `envs.sensors`: still the reference, and what the 3-on-1 game runs).
 """
 
 from __future__ import annotations
@@ -231,6 +233,10 @@ class Offense5on4Env(SoccerParallelEnv):
             w.params.max_speed, bh.POS_GAIN, bh.TURN_GAIN, f.half_length, 2.0, opt.mark_gap)
         k[[kn.K_X_IN, kn.K_Y_IN, kn.K_DEPTH_PAD, kn.K_HALF_LENGTH, kn.K_PAD]] = (
             self._ban_x, self._ban_y, f.penalty_depth + pad, f.half_length, pad)
+        reach = w.params.robot_radius + w.params.ball_radius
+        k[[kn.K_REACH, kn.K_HOLDING, kn.K_KICK_SPEED, kn.K_PASS_LEAD, kn.K_SHOOT_DISTANCE, kn.K_SHOT_RANGE,
+           kn.K_PRESS2]] = (reach, reach + 0.05, w.params.kick_speed, opt.pass_lead, opt.shoot_distance,
+                            opt.shot_range, opt.dribble_stop_distance ** 2)
         self._k = k
         cam, omni = self.sensors.normal_camera, self.sensors.omni_camera
         ko = np.zeros(kn.O_N)  # constants of `kernels.offense_observations`, as `sensors` computes them
@@ -378,45 +384,38 @@ class Offense5on4Env(SoccerParallelEnv):
 
     def _control(self) -> None:
         """This frame's commands and ball-device modes for all nine robots: the passer's macro action
-        here, the scripted players' in one compiled call (`kernels.offense_commands`)."""
+        (`_macro`) and the scripted players' (`kernels.offense_commands`), compiled."""
         w = self.world
         P = self.passer
-        if P >= 0:
-            c = self._macro()
-            self._cmd[P] = c[:3]
-            self._modes[P] = c[3]
-        passing = self.kicker >= 0 and not self.shot
         _, bx, by, bvx, bvy, _ = w.s[BALL]
+        if P >= 0:
+            self._modes[P] = self._macro(bx, by)
+        passing = self.kicker >= 0 and not self.shot
         tx, ty = self._icpt
         kn.offense_commands(w._flat, self._cmd, self._modes, self._slot_xy, self._go_until, self._marks, self._k, P,
                             self._receiver if passing else -1, BALL_HOLD if passing else BALL_FREE, w.frame,
                             w.frame < self._ban_frames, self.interceptor, tx, ty, bx, by, bvx, bvy)
 
-    def _macro(self) -> bh.Command:
-        """The passer's macro action, one frame of it."""
-        opt, w = self.opt, self.world
-        s, P = w.s, self.passer
-        px, py = s[P][1], s[P][2]
+    def _macro(self, bx: float, by: float) -> int:
+        """The passer's macro action, one frame of it: its command row, and its ball mode returned."""
+        w, P = self.world, self.passer
+        cmd, k, flat = self._cmd, self._k, w._flat
         if self.action < DRIBBLE_SHOOT:
-            r = self._receiver
-            rx, ry = s[r][1], s[r][2]
-            lead = opt.pass_lead * math.hypot(rx - px, ry - py) / w.params.kick_speed
-            return bh.turn_and_kick(w, P, rx + s[r][3] * lead, ry + s[r][4] * lead)
-        gx = w.field.half_length
+            return kn.passer_command(flat, cmd, k, P, 0, self._receiver, 0.0, 0.0, bx, by, False, False, 2.0)
         if not self.shooting:
-            dist = math.hypot(gx - px, py)
-            near_goal = dist < opt.shoot_distance
-            lim = opt.dribble_stop_distance ** 2
-            pressed = dist < opt.shot_range and any((s[d][1] - px) ** 2 + (s[d][2] - py) ** 2 < lim for d in DEF)
-            if not (near_goal or pressed):
-                return bh.dribble_to(w, P, gx, 0.0)
+            mode = kn.passer_command(flat, cmd, k, P, 1, -1, w.field.half_length, 0.0, bx, by, P in w.in_region,
+                                     w.last_touch == P, 2.0)
+            if mode >= 0:
+                return mode
             self.shooting = True
+            s, opt = w.s, self.opt
+            px, py = s[P][1], s[P][2]
             others = [(s[j][1], s[j][2]) for j in range(w.n_robots) if j != P]
             ax, ay = open_goal_point(w.field, px, py, others)
             err = float(self._np_random.normal(0.0, opt.shot_noise)) if opt.shot_noise > 0.0 else 0.0
             c, sn = math.cos(err), math.sin(err)  # aim error: the aim point turned about the shooter
             self._aim = (px + c * (ax - px) - sn * (ay - py), py + sn * (ax - px) + c * (ay - py))
-        return bh.turn_and_kick(w, P, *self._aim)
+        return kn.passer_command(flat, cmd, k, P, 2, -1, *self._aim, bx, by, False, False, 2.0)
 
     def _judge(self) -> str | None:
         """What the last frame means: an end, a reason for the next decision, or None (go on)."""

@@ -39,6 +39,11 @@ _ROBOT, _BALL, _KICK, _WALL = 1, 2, 3, 4
 _ffi, _lib = pymunk._chipmunk.ffi, pymunk._chipmunk.lib
 _cp_space_step = _lib.cpSpaceStep
 _each_body, _set_position, _set_velocity = _lib.cpSpaceEachBody, _lib.cpBodySetPosition, _lib.cpBodySetVelocity
+# The setters pymunk's properties call, called directly in `reset`: every property set goes through
+# pymunk's Python __setattr__ hook first (~1 µs), and a reset makes ~100 of them.
+_set_angle, _set_sensor = _lib.cpBodySetAngle, _lib.cpShapeSetSensor
+_set_type, _set_elasticity, _set_friction = (_lib.cpShapeSetCollisionType, _lib.cpShapeSetElasticity,
+                                             _lib.cpShapeSetFriction)
 # pymunk.batch's own iterators, called directly: its get/set_space_bodies rebuild the same
 # pmBatchedData and look these up on every call, which cost more than the C loop itself.
 _GET_BODIES = _ffi.addressof(_lib, "pmSpaceBodyGetIteratorFuncBatched")
@@ -68,6 +73,13 @@ class PhysicsParams:
     kick_cooldown: float = 0.5  # s, kicker recharge time
     kick_depth: float = 0.12  # kick region in front of the robot: depth ...
     kick_half_width: float = 0.12  # ... and half width
+
+
+def _shape_props(shape, collision_type: int, elasticity: float, friction: float) -> None:
+    """shape.collision_type, .elasticity, .friction = ..., set on the cpShape."""
+    _set_type(shape, collision_type)
+    _set_elasticity(shape, elasticity)
+    _set_friction(shape, friction)
 
 
 def _batch_data(fields: pb.BodyFields, buf: pb.Buffer):
@@ -120,21 +132,22 @@ class World:
         self._shape_robot: dict[pymunk.Shape, int] = {}
         for i, (x, y, th) in enumerate(robot_poses):
             body = pymunk.Body(p.robot_mass, pymunk.moment_for_circle(p.robot_mass, 0, p.robot_radius))
-            body.position = (float(x), float(y))
-            body.angle = float(th)
+            _set_position(body._body, (float(x), float(y)))
+            _set_angle(body._body, float(th))
             disc = pymunk.Circle(body, p.robot_radius)
-            disc.collision_type, disc.elasticity, disc.friction = _ROBOT, 0.3, 0.4
+            _shape_props(disc._shape, _ROBOT, 0.3, 0.4)
             r, d, w = p.robot_radius, p.kick_depth, p.kick_half_width
             region = pymunk.Poly(body, [(r - 0.02, -w), (r + d, -w), (r + d, w), (r - 0.02, w)])
-            region.sensor, region.collision_type = True, _KICK
+            _set_sensor(region._shape, True)
+            _set_type(region._shape, _KICK)
             space.add(body, disc, region)
             self._shape_robot[disc] = i
             self._shape_robot[region] = i
         ball = pymunk.Body(p.ball_mass, pymunk.moment_for_circle(p.ball_mass, 0, p.ball_radius))
-        ball.position = (float(ball_pos[0]), float(ball_pos[1]))
-        ball.velocity = (float(ball_vel[0]), float(ball_vel[1]))
+        _set_position(ball._body, (float(ball_pos[0]), float(ball_pos[1])))
+        _set_velocity(ball._body, (float(ball_vel[0]), float(ball_vel[1])))
         ball_shape = pymunk.Circle(ball, p.ball_radius)
-        ball_shape.collision_type, ball_shape.elasticity, ball_shape.friction = _BALL, p.ball_elasticity, 0.2
+        _shape_props(ball_shape._shape, _BALL, p.ball_elasticity, 0.2)
         space.add(ball, ball_shape)
         self._ball = ball
         self._add_walls(space)
@@ -157,7 +170,7 @@ class World:
         self._overlap: set[int] = set()  # kick regions overlapping the ball right now
         dt = p.frame_dt
         self._limits = np.array([p.max_speed, p.max_speed ** 2, p.max_accel * dt, (p.max_accel * dt) ** 2,
-                                 p.max_turn, p.max_turn_accel * dt])
+                                 p.max_turn, p.max_turn_accel * dt, p.ball_rolling_decel * dt])
         # The first read goes through pymunk.batch, which sizes the buffer; later reads refill the
         # same memory in place (same bodies), so one view of it serves the whole episode.
         buf = self._state_buf
@@ -180,7 +193,7 @@ class World:
                      ((s * (hx + gd), -gw), (s * (hx + gd), gw))]
         for a, b in segs:
             seg = pymunk.Segment(space.static_body, a, b, 0.02)
-            seg.collision_type, seg.elasticity, seg.friction = _WALL, 0.4, 0.5
+            _shape_props(seg._shape, _WALL, 0.4, 0.5)
             space.add(seg)
 
     def _check_body_order(self) -> None:
@@ -261,11 +274,7 @@ class World:
         n = self.n_robots
         dt = p.frame_dt
         self.touched, self.in_region, self.kicked_by = set(), set(self._overlap), -1
-        # Ball: constant rolling deceleration until it stops (math.hypot here: numba's hypot can
-        # round differently in the last bit).
-        _, _, _, bvx, bvy, bw = self.s[n]
-        bs = math.hypot(bvx, bvy)
-        k = max(0.0, bs - p.ball_rolling_decel * dt) / bs if bs > 1e-9 else 0.0
+        _, _, _, bvx, bvy, bw = self.s[n]  # the ball as a hold left it (its row of `_flat` misses that)
         if commands is not self.commands:
             # struct packs the floats straight into the array: half the cost of np.array(commands).
             # The count checks stand in for the bounds checks the kernel does not make.
@@ -275,7 +284,7 @@ class World:
                 self._pack_cmd(self.commands, 0, *_flatten(commands))
             except struct.error as e:
                 raise ValueError(f"commands must be {n} rows of (xd, yd, wd): {e}") from None
-        body_velocities(self._flat, self.commands, self._cmd, self._limits, bvx * k, bvy * k, bw * 0.9)
+        body_velocities(self._flat, self.commands, self._cmd, self._limits, bvx, bvy, bw)
         self._cmd_arr.num = 0  # the set iterator reads from the start
         _each_body(self._cp_space, _SET_BODIES, self._cmd_data)
         sub = dt / p.substeps

@@ -340,3 +340,26 @@ def test_random_start_positions_follow_the_rules():
         gaps = [math.hypot(*(pos[i] - pos[j])) for i in range(9) for j in range(i)]
         assert min(gaps) >= 1.0
         assert math.hypot(*(env.world.ball_pos - pos[env.passer])) == pytest.approx(REACH)
+
+
+def test_compiled_hypot_is_cpythons_bit_for_bit():
+    from envs.kernels import py_hypot
+    rng = np.random.default_rng(0)
+    for scale in (1e-3, 1.0, 30.0):
+        for x, y in rng.normal(0.0, scale, (4000, 2)).tolist():
+            assert py_hypot(x, y) == math.hypot(x, y)
+    for x, y in [(0.0, 0.0), (-0.0, 3.0), (3.0, 4.0), (5e-324, 1e-320), (1e308, 1e308), (math.inf, 1.0)]:
+        assert py_hypot(x, y) == math.hypot(x, y)
+
+
+def test_compiled_observations_equal_the_python_ones_bit_for_bit():
+    env = offense5on4_v0.parallel_env()
+    rng = np.random.default_rng(3)
+    env.reset(seed=3)
+    for _ in range(60):
+        if not env.agents:
+            env.reset(seed=int(rng.integers(1000)))
+        compiled = env._observe_all()
+        for a in env.agents:
+            assert compiled[a].dtype == np.float32 and compiled[a].tobytes() == env._observe(a).tobytes()
+        env.step({a: int(rng.integers(env.action_space(a).n)) for a in env.agents})
