@@ -225,6 +225,7 @@ class Offense5on4Env(SoccerParallelEnv):
         f, pad = w.field, w.params.robot_radius  # the padded penalty area's bounding box
         self._ban_x, self._ban_y = f.half_length - f.penalty_depth - pad, f.penalty_width / 2.0 + pad
         self._half_length, self._half_width = f.half_length, f.half_width
+        self._loose2 = opt.loose_speed ** 2
         self.trial = -1
         self._cmd = w.commands  # filled in place each frame: `World.step` reads it without a copy
         self._modes = np.full(w.n_robots, BALL_FREE, dtype=np.int64)  # written by the kernel
@@ -440,7 +441,7 @@ class Offense5on4Env(SoccerParallelEnv):
         if w.frame >= self._limit:
             return "timeout"
         if self.kicker >= 0:
-            if vx * vx + vy * vy < self.opt.loose_speed ** 2:
+            if vx * vx + vy * vy < self._loose2:
                 return "loose"
         elif w.frame - self._decision_start >= self._cap:
             return "time_cap"

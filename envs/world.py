@@ -169,6 +169,8 @@ class World:
         self.touched, self.in_region, self.kicked_by = set(), set(), -1
         self._overlap: set[int] = set()  # kick regions overlapping the ball right now
         dt = p.frame_dt
+        self._substep = dt / p.substeps
+        self._hold_reach = p.robot_radius + p.ball_radius + 0.01
         self._limits = np.array([p.max_speed, p.max_speed ** 2, p.max_accel * dt, (p.max_accel * dt) ** 2,
                                  p.max_turn, p.max_turn_accel * dt, p.ball_rolling_decel * dt])
         # The first read goes through pymunk.batch, which sizes the buffer; later reads refill the
@@ -232,13 +234,6 @@ class World:
             self._overlap.discard(self._region_robot(arbiter, shape_robot))
 
     # ------------------------------------------------------------------------------- simulation
-    def _read_state(self) -> None:
-        # The kernel reads robots' rows from `_flat` (the ball device never changes a robot's row).
-        self._state_arr.num = 0
-        _each_body(self._cp_space, _GET_BODIES, self._state_data)
-        self.s = self._rows.tolist()
-        self._array = None
-
     @property
     def state_array(self) -> np.ndarray:
         """(n_robots + 1, 6) read-only array of `s` (angle, x, y, vx, vy, w per body)."""
@@ -270,11 +265,9 @@ class World:
             Any sequence of rows; `self.commands` itself (filled in place) is fastest.
         ball_modes: (n_robots,) `BALL_FREE`, `BALL_KICK` or `BALL_HOLD` per robot for this frame.
         """
-        p = self.params
         n = self.n_robots
-        dt = p.frame_dt
         self.touched, self.in_region, self.kicked_by = set(), set(self._overlap), -1
-        _, _, _, bvx, bvy, bw = self.s[n]  # the ball as a hold left it (its row of `_flat` misses that)
+        ball = self.s[n]  # the ball as a hold left it (its row of `_flat` misses that)
         if commands is not self.commands:
             # struct packs the floats straight into the array: half the cost of np.array(commands).
             # The count checks stand in for the bounds checks the kernel does not make.
@@ -284,24 +277,28 @@ class World:
                 self._pack_cmd(self.commands, 0, *_flatten(commands))
             except struct.error as e:
                 raise ValueError(f"commands must be {n} rows of (xd, yd, wd): {e}") from None
-        body_velocities(self._flat, self.commands, self._cmd, self._limits, bvx, bvy, bw)
+        body_velocities(self._flat, self.commands, self._cmd, self._limits, ball[3], ball[4], ball[5])
+        cp_space = self._cp_space
         self._cmd_arr.num = 0  # the set iterator reads from the start
-        _each_body(self._cp_space, _SET_BODIES, self._cmd_data)
-        sub = dt / p.substeps
+        _each_body(cp_space, _SET_BODIES, self._cmd_data)
+        sub, steps = self._substep, self.params.substeps
         if self.frame == 0:
             self.space.step(sub)  # the wrapper validates newly added bodies once
-            steps = p.substeps - 1
-        else:
-            steps = p.substeps
+            steps -= 1
         # Nothing is added or removed during a step here, so pymunk's bookkeeping around cpSpaceStep
         # (post-step callbacks, deferred removals) has nothing to do; calling it directly saves ~60 %.
         for _ in range(steps):
-            _cp_space_step(self._cp_space, sub)
+            _cp_space_step(cp_space, sub)
         self.frame += 1
         if self.kicked_recently:
-            np.maximum(self.cooldown - dt, 0.0, out=self.cooldown)
+            np.maximum(self.cooldown - self.params.frame_dt, 0.0, out=self.cooldown)
             self.kicked_recently = bool(self.cooldown.any())
-        self._read_state()
+        # The state read (kept inline: a method call per frame counts here). The kernel reads
+        # robots' rows from `_flat` (the ball device never changes a robot's row).
+        self._state_arr.num = 0
+        _each_body(cp_space, _GET_BODIES, self._state_data)
+        self.s = self._rows.tolist()
+        self._array = None
         if self.in_region:
             self._ball_device(ball_modes)
         if self.on_frame is not None:
@@ -327,7 +324,7 @@ class World:
                 return
             if mode == BALL_HOLD:
                 th, x, y, vx, vy, _ = self.s[i]
-                r = p.robot_radius + p.ball_radius + 0.01
+                r = self._hold_reach
                 fx, fy = x + r * math.cos(th), y + r * math.sin(th)
                 _set_position(ball, (fx, fy))
                 _set_velocity(ball, (vx, vy))
