@@ -358,11 +358,14 @@ def _nearest_first(state, idx, lo, hi, x, y, two):
         idx[b] = j
 
 
-@njit("void(float64[::1], float32[:, ::1], int64[:, ::1], float64[::1], float64[::1], float64, float64, int64, "
+@njit("void(float64[::1], float64[:, ::1], int64[:, ::1], float64[::1], float64[::1], float64, float64, int64, "
       "int64, boolean, float64, float64, float64)", cache=True)
 def offense_observations(state, out, orders, cooldown, k, bx, by, decider, interceptor, live, ban, time_left, two):
     """Noise-free observations of the 5-on-4 game's nine agents (`Offense5on4Env._observe`), row i for
-    body i (offence 36 entries, defence 31). Ball (bx, by) as `World.s` has it."""
+    body i (offence 36 entries, defence 31), as float64: the caller rounds them to float32 with numpy.
+    (Stores to a float32 array from here left pymunk's cpSpaceStep ~3x slower for the rest of the
+    process, measured on this machine's CPU; numpy's conversion does not.) Ball (bx, by) as `World.s`
+    has it."""
     o = np.empty(40)  # pose, ball, then the entries as float64
     idx = np.empty(9, np.int64)
     hx, gw = k[O_HX], k[O_GW]

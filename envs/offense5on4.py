@@ -455,10 +455,11 @@ class Offense5on4Env(SoccerParallelEnv):
             return super()._observe_all()
         w = self.world
         s = w.s
-        out = np.zeros((N_OFF + N_DEF, len(TEAM_OBS_NAMES["offense"])), dtype=np.float32)
+        out = np.zeros((N_OFF + N_DEF, len(TEAM_OBS_NAMES["offense"])))
         kn.offense_observations(w._flat, out, self._order_rows, w.cooldown, self._ko, s[BALL][1], s[BALL][2],
                                 self.decider, self.interceptor, self.outcome is None,
                                 1.0 if w.frame < self._ban_frames else 0.0, max(0.0, self.opt.max_time - w.time), 2.0)
+        out = out.astype(np.float32)  # round to nearest, as np.asarray(list, float32) did
         size = self._obs_size
         return {a: out[AGENT_BODY[a], :size[a]] for a in self.agents}
 
