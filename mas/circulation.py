@@ -42,9 +42,17 @@ def merge_deltas(base: dict, snapshots: Sequence[dict]) -> dict:
     return merged
 
 
-def circulate(gates: Sequence[Gate], base: dict) -> dict:
-    """Merge the players' deltas against ``base`` and load the result into every gate; returns it."""
-    merged = merge_deltas(base, [g.export() for g in gates])
+def circulate(gates: Sequence[Gate], base: dict, updated: Sequence[bool] | None = None) -> dict:
+    """Merge the players' deltas against ``base`` and load the result into every gate; returns it.
+
+    ``updated`` (one flag per gate; default all True) marks the gates that learned since ``base``: the
+    others' deltas are exactly zero and are not summed (adding +0.0 changes no sum, so the result is
+    the same to the bit), which spares most of the work when two of five players decided.
+    """
+    if updated is not None and len(updated) != len(gates):
+        raise ValueError(f"updated has {len(updated)} flags for {len(gates)} gates")
+    movers = [g for k, g in enumerate(gates) if updated is None or updated[k]]
+    merged = merge_deltas(base, [{"Q": g.Q, "visits": g.visits} for g in movers])   # read only: no copies
     for g in gates:
         g.load(merged)
     return merged

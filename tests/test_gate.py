@@ -189,7 +189,15 @@ def test_circulation_makes_every_table_the_merged_one():
             g.update(int(rng.integers(32)), int(rng.integers(5)), float(rng.normal()), 1.0, int(rng.integers(32)), False)
     gates[0].update(7, 4, 10.0, 1.0, None, True)  # only player 0 touches (7, 4)
     expected = merge_deltas(base, [g.export() for g in gates])
+    twins = [Gate.from_snapshot(g.export()) for g in gates]
     merged = circulate(gates, base)
+    # naming the players that learned sums only their deltas: the same tables, bit for bit
+    lean = circulate(twins, base, updated=[True, True, True, False, False])
+    for name in ("Q", "visits"):
+        assert merged[name].tobytes() == lean[name].tobytes()
+    assert all(t.Q.tobytes() == merged["Q"].tobytes() for t in twins)
+    with pytest.raises(ValueError, match="flags"):
+        circulate(twins, base, updated=[True])
     np.testing.assert_array_equal(merged["Q"], expected["Q"])
     for g in gates:
         np.testing.assert_array_equal(g.Q, merged["Q"])

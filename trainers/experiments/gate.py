@@ -327,7 +327,8 @@ class GateTeam:
         for k, (agent, s, a, r, tau, done) in enumerate(decisions):
             s2 = decisions[k + 1][1] if k + 1 < len(decisions) else None
             self.gates[agent].update(s, a, r, tau, s2, done or s2 is None)
-        self.team = circulate(list(self.gates.values()), self.team)
+        deciders = {d[0] for d in decisions}
+        self.team = circulate(list(self.gates.values()), self.team, [a in deciders for a in self.gates])
 
     def load(self, snapshot: dict) -> None:
         for g in self.gates.values():
