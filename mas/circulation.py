@@ -54,5 +54,5 @@ def circulate(gates: Sequence[Gate], base: dict, updated: Sequence[bool] | None 
     movers = [g for k, g in enumerate(gates) if updated is None or updated[k]]
     merged = merge_deltas(base, [{"Q": g.Q, "visits": g.visits} for g in movers])   # read only: no copies
     for g in gates:
-        g.load(merged)
+        g.load(merged, share=True)   # one team table; a player copies it when it next learns
     return merged

@@ -66,6 +66,7 @@ class Gate:
         self.alpha, self.gamma, self.q_init = float(alpha), float(gamma), float(q_init)
         self.Q = np.full((self.n_states, self.n_actions), self.q_init)
         self.visits = np.zeros((self.n_states, self.n_actions))
+        self._shared = False   # Q and visits are another's arrays (``load(share=True)``): copy before writing
 
     def act(self, s: int, epsilon: float = 0.0, rng=None) -> int:
         if epsilon > 0 and rng.random() < epsilon:
@@ -74,6 +75,8 @@ class Gate:
 
     def update(self, s: int, a: int, r: float, tau: float, s2: int | None, done: bool) -> float:
         """One SMDP Q-learning backup; returns the TD error. ``s2`` is ignored when ``done``."""
+        if self._shared:
+            self.Q, self.visits, self._shared = self.Q.copy(), self.visits.copy(), False
         target = float(r) if done else float(r) + self.gamma ** float(tau) * float(self.Q[s2].max())
         td = target - float(self.Q[s, a])
         self.Q[s, a] += self.alpha * td
@@ -94,8 +97,14 @@ class Gate:
         gate.load(snapshot)
         return gate
 
-    def load(self, snapshot: dict) -> None:
-        """Take over the tables of a snapshot of the same shape (hyper-parameters stay)."""
+    def load(self, snapshot: dict, share: bool = False) -> None:
+        """Take over the tables of a snapshot of the same shape (hyper-parameters stay).
+
+        ``share``: hold the snapshot's arrays themselves, copied only before this gate's next update
+        (the circulated team table is then held once, not once per player); the caller must not
+        modify them in place."""
         expect(snapshot, self.KIND, n_states=self.n_states, n_actions=self.n_actions)
-        self.Q = np.array(snapshot["Q"], dtype=float).reshape(self.n_states, self.n_actions)
-        self.visits = np.array(snapshot["visits"], dtype=float).reshape(self.n_states, self.n_actions)
+        take = np.asarray if share else np.array
+        self.Q = take(snapshot["Q"], dtype=float).reshape(self.n_states, self.n_actions)
+        self.visits = take(snapshot["visits"], dtype=float).reshape(self.n_states, self.n_actions)
+        self._shared = share

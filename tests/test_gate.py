@@ -206,6 +206,12 @@ def test_circulation_makes_every_table_the_merged_one():
     assert merged["visits"].sum() == 13
     assert mas.load  # snapshots are plain: mas.save accepts them
     Gate.from_snapshot(merged)
+    # the team table is held once; a player's next update writes into its own copy only
+    team_q = merged["Q"].copy()
+    gates[1].update(3, 2, 5.0, 1.0, None, True)
+    assert merged["Q"].tobytes() == team_q.tobytes()
+    assert all(g.Q.tobytes() == team_q.tobytes() for k, g in enumerate(gates) if k != 1)
+    assert gates[1].Q[3, 2] != team_q[3, 2] and gates[1].visits[3, 2] == merged["visits"][3, 2] + 1
 
 
 def _run_main(argv, capsys):
