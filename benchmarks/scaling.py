@@ -5,7 +5,8 @@ Measures, in one run, for each config (default: the Fig. 7 multi-module 3-on-1 l
 - episodes/s of the in-process run (``--workers 0``: the single-process baseline) and of 1 and 2 Ray
   workers (steady state: from the first merged batch to the end, so Ray and actor start-up are excluded);
 - Ray's per-call overhead (round trip of an empty actor method) and, per episode, the circulation
-  (worker table load + master export/``ray.put``) and the master's merge (trial-order replay);
+  (worker table load + master export/``ray.put``), the master's merge (trial-order replay) and all of
+  the driver's serial work (its loop minus the time blocked in ``ray.wait``);
 - a projection of parallel efficiency at 8..256 workers from those costs, with the model printed.
 
 Run: ``python benchmarks/scaling.py [--trials 96] [--batch 16] [--rounds 3] [--config C ...]`` (or
@@ -91,12 +92,13 @@ def call_overhead(config_path: Path, n: int = 300) -> float:
     return dt
 
 
-def efficiency(n: int, t_ep: float, c_call: float, t_load: float, t_merge: float, batch: int) -> float:
-    """Model: a worker spends batch*t_ep + c_call + t_load per batch; the driver merges serially at
-    t_merge per episode (replay + export/put amortized). Throughput X(N) = min(N*batch/(batch*t_ep +
-    c_call + t_load), 1/t_merge); efficiency = X(N) / (N / t_ep)."""
+def efficiency(n: int, t_ep: float, c_call: float, t_load: float, t_driver: float, batch: int) -> float:
+    """Model: a worker spends batch*t_ep + c_call + t_load per batch; the driver works serially
+    t_driver per episode (the CPU time of its loop outside ray.wait: submitting calls, fetching
+    results, the trial-order merge, export/put, logging). Throughput X(N) = min(N*batch/(batch*t_ep +
+    c_call + t_load), 1/t_driver); efficiency = X(N) / (N / t_ep)."""
     worker_rate = n * batch / (batch * t_ep + c_call + t_load)
-    return min(worker_rate, 1.0 / t_merge) / (n / t_ep)
+    return min(worker_rate, 1.0 / t_driver) / (n / t_ep)
 
 
 def measure(config_path: Path, args) -> dict:
@@ -120,6 +122,10 @@ def measure(config_path: Path, args) -> dict:
     t_apply = r2["apply_s"] / n_ep                   # master replay, per episode
     t_circ_master = (r2["merge_s"] - r2["apply_s"]) / n_ep   # master export + ray.put, per episode
     t_merge = r2["merge_s"] / n_ep
+    # the driver's serial work per episode: its thread's CPU time outside ray.wait (wall time outside
+    # ray.wait would also count the moments the 2 workers on these 2 cores held its core)
+    t_driver = r2["driver_cpu_s"] / n_ep
+    t_driver_wall = (r2["wall_s"] - r2["wait_s"]) / n_ep
     circulation = (t_load / args.batch + t_circ_master) / t_ep
     return {
         "config": str(config_path.relative_to(ROOT)), "trials": args.trials, "rounds": args.rounds,
@@ -137,7 +143,9 @@ def measure(config_path: Path, args) -> dict:
         "master_replay_ms_per_episode": round(1000 * t_apply, 3),
         "merge_ms_per_episode": round(1000 * t_merge, 3),
         "merge_pct_of_episode": round(100 * t_merge / t_ep, 2),
-        "projection": {n: round(efficiency(n, t_ep, c_call, t_load, t_merge, args.batch), 3)
+        "driver_cpu_ms_per_episode": round(1000 * t_driver, 3),
+        "driver_wall_outside_wait_ms_per_episode": round(1000 * t_driver_wall, 3),
+        "projection": {n: round(efficiency(n, t_ep, c_call, t_load, t_driver, args.batch), 3)
                        for n in (8, 16, 32, 64, 128, 256)},
     }
 

@@ -287,13 +287,18 @@ def _run_ray(config, ctx, options: Options, state, start: int, program, shared, 
         suspect = [False] * n_workers
         idle = deque(range(n_workers))
         retry: deque[int] = deque()                      # batches to re-run (their worker died)
-        versions = {0: ray.put(master.export())}         # v -> ObjectRef of M_v
+        tables0 = master.export()
+        # v -> M_v for the calls: small tables (the gate's) pickled now and passed by value, inlined into
+        # each task (a put costs ~1 ms of driver time per version); large ones put once in the object store
+        by_value = len(pickle.dumps(tables0)) < INLINE_BYTES
+        publish = pickle.dumps if by_value else ray.put
+        versions = {0: publish(tables0)}
         inflight: dict = {}                              # ObjectRef -> (batch, worker)
         done_results: dict[int, dict] = {}
         next_batch = merged = restarts = 0
-        merge_s = apply_s = load_s = play_s = 0.0
+        merge_s = apply_s = load_s = play_s = wait_s = wait_cpu_s = 0.0
         first_merge_s = None
-        t0 = time.perf_counter()
+        t0, cpu0 = time.perf_counter(), time.thread_time()   # cpu: this thread's, the driver's own work
         logger.scalar("perf/workers", n_workers, start)
 
         def version_of(j: int) -> int:
@@ -317,7 +322,10 @@ def _run_ray(config, ctx, options: Options, state, start: int, program, shared, 
                         next_batch += 1
                 if not inflight:
                     raise RuntimeError("no worker left to run the remaining trials")
+                tw, cw = time.perf_counter(), time.thread_time()
                 ready, _ = ray.wait(list(inflight), num_returns=1)
+                wait_s += time.perf_counter() - tw   # the rest of the loop is the driver's serial work
+                wait_cpu_s += time.thread_time() - cw
                 for ref in ready:
                     j, w = inflight.pop(ref)
                     try:
@@ -343,7 +351,7 @@ def _run_ray(config, ctx, options: Options, state, start: int, program, shared, 
                         program.apply(master, experience)
                     apply_s += time.perf_counter() - tm
                     merged += 1
-                    versions[merged] = ray.put(master.export())
+                    versions[merged] = publish(master.export())
                     for v in [v for v in versions if v < merged - lag]:
                         del versions[v]
                     dt = time.perf_counter() - tm
@@ -368,8 +376,9 @@ def _run_ray(config, ctx, options: Options, state, start: int, program, shared, 
         program.save(run_dir, config, master.export(), shared)
         return {"mode": "ray", "workers": n_workers, "trials": config.trials - start, "restarts": restarts,
                 "lag": lag, "batch": B, "merge_s": merge_s, "apply_s": apply_s, "load_s": load_s,
-                "play_s": play_s, "first_merge_s": first_merge_s, "first_batch": len(batches[0]) if batches else 0,
-                "wall_s": time.perf_counter() - t0}
+                "play_s": play_s, "wait_s": wait_s, "first_merge_s": first_merge_s,
+                "driver_cpu_s": time.thread_time() - cpu0 - wait_cpu_s,
+                "first_batch": len(batches[0]) if batches else 0, "wall_s": time.perf_counter() - t0}
     finally:
         for actor in actors:
             try:

@@ -12,6 +12,7 @@ whole run) and needs nothing else: every batch brings the tables it is to be pla
 from __future__ import annotations
 
 import os
+import pickle
 import time
 from typing import Any
 
@@ -39,14 +40,17 @@ class Worker:
     def ping(self) -> bool:
         return True
 
-    def run_batch(self, trials: list[int], version: int, tables: dict) -> dict[str, Any]:
-        """Play ``trials`` in order, starting from ``tables`` (master version ``version``).
+    def run_batch(self, trials: list[int], version: int, tables: dict | bytes) -> dict[str, Any]:
+        """Play ``trials`` in order, starting from ``tables`` (master version ``version``; small tables
+        come pickled, by value).
 
         The player learns from its own trials within the batch (as the single-process run does); the
         master applies the returned experience. Returns ``{"results": [TrialResult...], "load_s",
         "play_s", "pid"}``.
         """
         t0 = time.perf_counter()
+        if isinstance(tables, bytes):
+            tables = pickle.loads(tables)
         self.team.load(tables)          # always: the local copy has learned from the previous batch
         self.loaded_version = version
         load_s = time.perf_counter() - t0
