@@ -26,6 +26,8 @@ Schedule (deterministic, independent of timing and of how many workers there are
   (its *staleness*, logged as ``perf/staleness``): the bound is enforced by not dispatching batch ``j``
   before batch ``j - lag`` is merged, i.e. at most ``lag + 1`` batches are in flight;
   ``max_staleness=0`` is the sequential schedule (one batch at a time).
+- ``M_v`` travels to the workers pickled by value (inlined into the task) when it is small (the
+  gate's tables), else through one ``ray.put`` per version (the modular tables, megabytes).
 - Defaults (:meth:`Options.schedule`): staleness first, because stale tables slow this kind of
   learner (a success feeds back into the policy only once it is merged, and the Fig. 7 learner then
   explores more and assigns its second module too early): from 3 workers on, ``batch = 1`` and
