@@ -293,3 +293,32 @@ def test_reproduce_fig15_writes_results_tables_and_plots(short_run):
                                    "no_estimators_5_points_lower", "passes_fall_in_second_half"}
     assert "≈21 %" in (out / "fig15.md").read_text()
     assert mas.load(out / "runs" / "no_estimators__seed0" / "tables.mas")["gate"]["Q"].shape == (32, 5)
+
+
+def test_trial_log_keeps_the_window_totals_as_a_sum_over_the_window():
+    """train/action_freq/* from running totals equal the plain sum over the last `window` trials, resumed too."""
+    from trainers.experiments.gate import ACTIONS, GateAlgoConfig, GateTrialLog
+
+    class Scalars:
+        def __init__(self):
+            self.last = {}
+
+        def scalar(self, tag, value, step):
+            self.last[tag] = value
+
+    rng = np.random.default_rng(5)
+    log, sink = GateTrialLog(GateAlgoConfig(window=7)), Scalars()
+    records = [{"outcome": ["success", "failure", "draw"][int(rng.integers(3))],
+                "actions": {n: int(rng.integers(4)) for n in ACTIONS}} for _ in range(30)]
+    for k, rec in enumerate(records):
+        log.log(sink, k, rec, None)
+        window = [[r["actions"][n] for n in ACTIONS] for r in records[max(0, k - 6):k + 1]]
+        tot = np.sum(window, axis=0)
+        for n, c in zip(ACTIONS, tot):
+            assert sink.last[f"train/action_freq/{n}"] == c / max(1, tot.sum())
+        assert sink.last["train/success_rate"] == [r["outcome"] for r in records[max(0, k - 6):k + 1]].count(
+            "success") / len(window)
+        if k == 12:   # a resumed log continues exactly
+            resumed = GateTrialLog(GateAlgoConfig(window=7))
+            resumed.restore(log.state())
+            log = resumed

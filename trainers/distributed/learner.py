@@ -375,11 +375,12 @@ def _run_ray(config, ctx, options: Options, state, start: int, program, shared, 
                         tables = master.export()
                         _checkpoint(run_dir, config, options, logger, last + 1, tables, None, "ray", trial_log)
                         master.load(tables)
+        driver_cpu_s = time.thread_time() - cpu0 - wait_cpu_s   # per-batch work only: not the final save
         program.save(run_dir, config, master.export(), shared)
         return {"mode": "ray", "workers": n_workers, "trials": config.trials - start, "restarts": restarts,
                 "lag": lag, "batch": B, "merge_s": merge_s, "apply_s": apply_s, "load_s": load_s,
                 "play_s": play_s, "wait_s": wait_s, "first_merge_s": first_merge_s,
-                "driver_cpu_s": time.thread_time() - cpu0 - wait_cpu_s,
+                "driver_cpu_s": driver_cpu_s,
                 "first_batch": len(batches[0]) if batches else 0, "wall_s": time.perf_counter() - t0}
     finally:
         for actor in actors:

@@ -460,15 +460,22 @@ class GateTrialLog(TrialLog):
     def __init__(self, algo: GateAlgoConfig):
         self.recent: deque[str] = deque(maxlen=algo.window)
         self.recent_actions: deque[list[int]] = deque(maxlen=algo.window)
+        self._totals = [0] * len(ACTIONS)   # sum of recent_actions, kept as trials come and go (exact: ints)
+
+    def _push(self, outcome: str, actions: list[int]) -> None:
+        if len(self.recent_actions) == self.recent_actions.maxlen:
+            self._totals = [t - c for t, c in zip(self._totals, self.recent_actions[0])]
+        self.recent.append(outcome)
+        self.recent_actions.append(actions)
+        self._totals = [t + c for t, c in zip(self._totals, actions)]
 
     def log(self, logger, trial: int, record: dict, experience) -> None:
-        self.recent.append(record["outcome"])
-        self.recent_actions.append([record["actions"][n] for n in ACTIONS])
+        self._push(record["outcome"], [record["actions"][n] for n in ACTIONS])
         for o in ("success", "failure", "draw"):
             logger.scalar(f"train/{o}_rate", self.rate(o), trial)
-        tot = np.sum(self.recent_actions, axis=0)
-        for n, c in zip(ACTIONS, tot):
-            logger.scalar(f"train/action_freq/{n}", c / max(1, tot.sum()), trial)
+        total = max(1, sum(self._totals))
+        for n, c in zip(ACTIONS, self._totals):
+            logger.scalar(f"train/action_freq/{n}", c / total, trial)
         if experience is not None and experience.get("image") is not None:
             logger.image("train/episode", experience["image"], trial)
 
@@ -480,8 +487,8 @@ class GateTrialLog(TrialLog):
 
     def restore(self, state) -> None:
         if state:
-            self.recent.extend(state["recent"])
-            self.recent_actions.extend(state["actions"])
+            for outcome, actions in zip(state["recent"], state["actions"]):
+                self._push(outcome, list(actions))
 
 
 class GateProgram(Program):
