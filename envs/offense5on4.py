@@ -120,6 +120,7 @@ import numpy as np
 from envs import behaviours as bh
 from envs.formation import PERM_COUNTS, PERM_TABLE, open_goal_point, teammate_order
 from envs import kernels as kn
+from envs import kernels_offense as kof
 from envs.options import parse_options
 from envs.render import CYAN, MAGENTA
 from envs.sensors import NormalCamera, OmniCamera, SensorNoise, Sensors
@@ -228,8 +229,15 @@ class Offense5on4Env(SoccerParallelEnv):
         self._loose2 = opt.loose_speed ** 2
         self.trial = -1
         self._cmd = w.commands  # filled in place each frame: `World.step` reads it without a copy
-        self._modes = np.full(w.n_robots, BALL_FREE, dtype=np.int64)  # written by the kernel
-        k = np.zeros(kn.K_N)  # constants of `kernels.offense_commands`
+        # The arrays `kernels_offense.offense_frame` takes, packed (see there); these are views of them.
+        self._ints, self._floats = np.zeros(kof.INT_N, dtype=np.int64), np.zeros(kof.FLOAT_N)
+        self._modes = self._ints[kof.INT_MODES:kof.INT_GO]  # written by the kernel
+        self._modes[:] = BALL_FREE
+        self._go_until = self._ints[kof.INT_GO:kof.INT_MARKS]  # frame until which each attacker does pass-and-go
+        self._marks = self._ints[kof.INT_MARKS:kof.INT_N].reshape(N_DEF - 1, 2)  # (blocker, receiver) rows
+        self._slot_xy = self._floats[kof.FLOAT_SLOTS:kof.FLOAT_K].reshape(N_OFF, 2)  # each attacker's formation target
+        self._limits = self._floats[kof.FLOAT_LIMITS:kof.FLOAT_N]  # `World`'s, copied at each reset
+        k = self._floats[kof.FLOAT_K:kof.FLOAT_LIMITS]  # constants of `kernels.offense_commands`
         k[[kn.K_VMAX, kn.K_POS_GAIN, kn.K_TURN_GAIN, kn.K_GX, kn.K_STOP, kn.K_GAP]] = (
             w.params.max_speed, bh.POS_GAIN, bh.TURN_GAIN, f.half_length, 2.0, opt.mark_gap)
         k[[kn.K_X_IN, kn.K_Y_IN, kn.K_DEPTH_PAD, kn.K_HALF_LENGTH, kn.K_PAD]] = (
@@ -264,13 +272,14 @@ class Offense5on4Env(SoccerParallelEnv):
         else:
             poses, ball, ball_vel = self._random_scene()
         self.world.reset(poses, ball, ball_vel)
+        self._limits[:] = self.world._limits
         self.outcome: str | None = None
         self.event = "start"
         self.passes = 0
         self._frames = 0
-        self._go_until = np.zeros(N_OFF, dtype=np.int64)  # frame until which each attacker does pass-and-go
-        self._slot_xy = np.zeros((N_OFF, 2))  # each attacker's formation target
-        self._marks = np.zeros((N_DEF - 1, 2), dtype=np.int64)  # (blocker, receiver) rows
+        self._go_until[:] = 0
+        self._slot_xy[:] = 0.0
+        self._marks[:] = 0
         self._begin_decision()
 
     @property
@@ -344,7 +353,7 @@ class Offense5on4Env(SoccerParallelEnv):
             if w.frame >= self._next_plan:
                 self._plan()
             self._control()
-            w.step(self._cmd, self._modes)
+            w.advance(self._modes)
             frames += 1
             if self.passer >= 0 and w.kicked_by == self.passer:
                 self.kicker, self.shot = self.passer, a == DRIBBLE_SHOOT
@@ -384,39 +393,40 @@ class Offense5on4Env(SoccerParallelEnv):
         self._next_plan = w.frame + self.opt.script_period
 
     def _control(self) -> None:
-        """This frame's commands and ball-device modes for all nine robots: the passer's macro action
-        (`_macro`) and the scripted players' (`kernels.offense_commands`), compiled."""
+        """This frame's commands and ball-device modes for all nine robots, the passer's macro action
+        and the scripted players', and the next body velocities, in one compiled call
+        (`kernels_offense.offense_frame`)."""
         w = self.world
         P = self.passer
-        _, bx, by, bvx, bvy, _ = w.s[BALL]
-        if P >= 0:
-            self._modes[P] = self._macro(bx, by)
+        _, bx, by, bvx, bvy, bw = w.s[BALL]
         passing = self.kicker >= 0 and not self.shot
+        catcher, idle = (self._receiver, BALL_HOLD) if passing else (-1, BALL_FREE)
+        ban = w.frame < self._ban_frames
         tx, ty = self._icpt
-        kn.offense_commands(w._flat, self._cmd, self._modes, self._slot_xy, self._go_until, self._marks, self._k, P,
-                            self._receiver if passing else -1, BALL_HOLD if passing else BALL_FREE, w.frame,
-                            w.frame < self._ban_frames, self.interceptor, tx, ty, bx, by, bvx, bvy)
+        if P < 0 or self.action < DRIBBLE_SHOOT:  # a pass to the receiver (or no passer)
+            kind, ax, ay, region, touch = 0, 0.0, 0.0, False, False
+        elif not self.shooting:  # dribble toward the blue goal's centre
+            kind, ax, ay, region, touch = 1, w.field.half_length, 0.0, P in w.in_region, w.last_touch == P
+        else:
+            kind, (ax, ay), region, touch = 2, self._aim, False, False
+        r = self._receiver if kind == 0 else -1
+        if kof.offense_frame(w._flat, self._cmd, w._cmd, self._ints, self._floats, P, kind, r, ax, ay, region, touch,
+                             catcher, idle, w.frame, ban, self.interceptor, tx, ty, bx, by, bvx, bvy, bw, 2.0) < 0:
+            self._aim_shot()
+            kof.offense_frame(w._flat, self._cmd, w._cmd, self._ints, self._floats, P, 2, -1, *self._aim, False,
+                              False, catcher, idle, w.frame, ban, self.interceptor, tx, ty, bx, by, bvx, bvy, bw, 2.0)
 
-    def _macro(self, bx: float, by: float) -> int:
-        """The passer's macro action, one frame of it: its command row, and its ball mode returned."""
+    def _aim_shot(self) -> None:
+        """Dribble-shoot turns into shooting: aim at the open part of the mouth, turned by the aim error."""
         w, P = self.world, self.passer
-        cmd, k, flat = self._cmd, self._k, w._flat
-        if self.action < DRIBBLE_SHOOT:
-            return kn.passer_command(flat, cmd, k, P, 0, self._receiver, 0.0, 0.0, bx, by, False, False, 2.0)
-        if not self.shooting:
-            mode = kn.passer_command(flat, cmd, k, P, 1, -1, w.field.half_length, 0.0, bx, by, P in w.in_region,
-                                     w.last_touch == P, 2.0)
-            if mode >= 0:
-                return mode
-            self.shooting = True
-            s, opt = w.s, self.opt
-            px, py = s[P][1], s[P][2]
-            others = [(s[j][1], s[j][2]) for j in range(w.n_robots) if j != P]
-            ax, ay = open_goal_point(w.field, px, py, others)
-            err = float(self._np_random.normal(0.0, opt.shot_noise)) if opt.shot_noise > 0.0 else 0.0
-            c, sn = math.cos(err), math.sin(err)  # aim error: the aim point turned about the shooter
-            self._aim = (px + c * (ax - px) - sn * (ay - py), py + sn * (ax - px) + c * (ay - py))
-        return kn.passer_command(flat, cmd, k, P, 2, -1, *self._aim, bx, by, False, False, 2.0)
+        self.shooting = True
+        s, opt = w.s, self.opt
+        px, py = s[P][1], s[P][2]
+        others = [(s[j][1], s[j][2]) for j in range(w.n_robots) if j != P]
+        ax, ay = open_goal_point(w.field, px, py, others)
+        err = float(self._np_random.normal(0.0, opt.shot_noise)) if opt.shot_noise > 0.0 else 0.0
+        c, sn = math.cos(err), math.sin(err)  # aim error: the aim point turned about the shooter
+        self._aim = (px + c * (ax - px) - sn * (ay - py), py + sn * (ax - px) + c * (ay - py))
 
     def _judge(self) -> str | None:
         """What the last frame means: an end, a reason for the next decision, or None (go on)."""

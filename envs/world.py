@@ -266,7 +266,6 @@ class World:
         ball_modes: (n_robots,) `BALL_FREE`, `BALL_KICK` or `BALL_HOLD` per robot for this frame.
         """
         n = self.n_robots
-        self.touched, self.in_region, self.kicked_by = set(), set(self._overlap), -1
         ball = self.s[n]  # the ball as a hold left it (its row of `_flat` misses that)
         if commands is not self.commands:
             # struct packs the floats straight into the array: half the cost of np.array(commands).
@@ -278,6 +277,12 @@ class World:
             except struct.error as e:
                 raise ValueError(f"commands must be {n} rows of (xd, yd, wd): {e}") from None
         body_velocities(self._flat, self.commands, self._cmd, self._limits, ball[3], ball[4], ball[5])
+        self.advance(ball_modes)
+
+    def advance(self, ball_modes) -> None:
+        """The rest of `step` once `_cmd` holds the bodies' next velocities (what `step` computes from
+        the commands; a game whose own compiled call computes them calls this directly)."""
+        self.touched, self.in_region, self.kicked_by = set(), set(self._overlap), -1
         cp_space = self._cp_space
         self._cmd_arr.num = 0  # the set iterator reads from the start
         _each_body(cp_space, _SET_BODIES, self._cmd_data)

@@ -303,13 +303,13 @@ def test_defenders_keep_out_of_the_penalty_area_during_the_ban(ban, allowed):
     env.reset(seed=0, options={"scene": start})
     field, w = env.world.field, env.world
     deepest = []
-    step = w.step
+    advance = w.advance  # every frame's physics (the game computes the velocities itself)
 
-    def watched(commands, modes):
-        step(commands, modes)
+    def watched(modes):
+        advance(modes)
         deepest.append(max(w.s[d][1] for d in DEF))
 
-    w.step = watched
+    w.advance = watched
     env.step(act(env, 4))
     front = field.half_length - field.penalty_depth  # 6.75
     if allowed:
@@ -363,3 +363,46 @@ def test_compiled_observations_equal_the_python_ones_bit_for_bit():
         for a in env.agents:
             assert compiled[a].dtype == np.float32 and compiled[a].tobytes() == env._observe(a).tobytes()
         env.step({a: int(rng.integers(env.action_space(a).n)) for a in env.agents})
+
+
+def test_fused_frame_kernel_equals_the_separate_kernels_bit_for_bit():
+    """`kernels_offense.offense_frame` = passer_command, offense_commands and World.step's
+    body_velocities called one by one, as the frame loop called them before they were fused."""
+    from envs import kernels as kn
+    env = offense5on4_v0.parallel_env()
+    control, checked, shots = env._control, [0], [0]
+
+    def checked_control():
+        w, P = env.world, env.passer
+        cmd, modes, vel = env._cmd.copy(), env._modes.copy(), w._cmd.copy()
+        region, touch, shooting = P in w.in_region, w.last_touch == P, env.shooting
+        control()
+        shots[0] += env.shooting and not shooting
+        _, bx, by, bvx, bvy, bw = w.s[9]
+        if P >= 0:
+            if env.action < 4:
+                args = (0, env._receiver, 0.0, 0.0, False, False)
+            elif not env.shooting:
+                args = (1, -1, w.field.half_length, 0.0, region, touch)
+            else:
+                args = (2, -1, *env._aim, False, False)
+            kind, r, tx, ty, reg, tch = args
+            modes[P] = kn.passer_command(w._flat, cmd, env._k, P, kind, r, tx, ty, bx, by, reg, tch, 2.0)
+            assert modes[P] >= 0
+        passing = env.kicker >= 0 and not env.shot
+        kn.offense_commands(w._flat, cmd, modes, env._slot_xy, env._go_until, env._marks, env._k, P,
+                            env._receiver if passing else -1, 2 if passing else 0, w.frame,
+                            w.frame < env._ban_frames, env.interceptor, *env._icpt, bx, by, bvx, bvy)
+        kn.body_velocities(w._flat, cmd, vel, w._limits, bvx, bvy, bw)
+        assert cmd.tobytes() == env._cmd.tobytes() and modes.tobytes() == env._modes.tobytes()
+        assert vel.tobytes() == w._cmd.tobytes()
+        checked[0] += 1
+
+    env._control = checked_control
+    rng = np.random.default_rng(5)
+    env.reset(seed=5)
+    for _ in range(400):
+        if not env.agents:
+            env.reset(seed=int(rng.integers(1000)))
+        env.step({a: int(rng.integers(env.action_space(a).n)) for a in env.agents})
+    assert checked[0] > 5000 and shots[0] > 0
