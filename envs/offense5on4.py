@@ -234,9 +234,9 @@ class Offense5on4Env(SoccerParallelEnv):
         self._modes = self._ints[kof.INT_MODES:kof.INT_GO]  # written by the kernel
         self._modes[:] = BALL_FREE
         self._go_until = self._ints[kof.INT_GO:kof.INT_MARKS]  # frame until which each attacker does pass-and-go
-        self._marks = self._ints[kof.INT_MARKS:kof.INT_N].reshape(N_DEF - 1, 2)  # (blocker, receiver) rows
+        self._marks = self._ints[kof.INT_MARKS:kof.INT_PASSER].reshape(N_DEF - 1, 2)  # (blocker, receiver) rows
         self._slot_xy = self._floats[kof.FLOAT_SLOTS:kof.FLOAT_K].reshape(N_OFF, 2)  # each attacker's formation target
-        self._limits = self._floats[kof.FLOAT_LIMITS:kof.FLOAT_N]  # `World`'s, copied at each reset
+        self._limits = self._floats[kof.FLOAT_LIMITS:kof.FLOAT_AIM]  # `World`'s, copied at each reset
         k = self._floats[kof.FLOAT_K:kof.FLOAT_LIMITS]  # constants of `kernels.offense_commands`
         k[[kn.K_VMAX, kn.K_POS_GAIN, kn.K_TURN_GAIN, kn.K_GX, kn.K_STOP, kn.K_GAP]] = (
             w.params.max_speed, bh.POS_GAIN, bh.TURN_GAIN, f.half_length, 2.0, opt.mark_gap)
@@ -262,7 +262,7 @@ class Offense5on4Env(SoccerParallelEnv):
             max(0.0, f.half_width - opt.start_inset - hw))
         kp[[kn.P_DECEL, kn.P_VMAX, kn.P_RADIUS]] = (w.params.ball_rolling_decel, w.params.max_speed, pad)
         self._kp = kp
-        self._icpt_xy = np.zeros(2)
+        self._icpt_xy = self._floats[kof.FLOAT_ICPT:kof.FLOAT_N]
 
     # ----------------------------------------------------------------------------- episode
     def _reset_scene(self, options: dict) -> None:
@@ -346,6 +346,7 @@ class Offense5on4Env(SoccerParallelEnv):
         opt, w = self.opt, self.world
         self.action = a = actions[BODY_AGENT[self.passer]]
         self._receiver = self._orders[self.passer][a] if a < DRIBBLE_SHOOT else -1
+        self._sync_macro()
         frames = 0
         passed = False
         event = None
@@ -360,6 +361,7 @@ class Offense5on4Env(SoccerParallelEnv):
                 self._go_until[self.passer] = w.frame + self._go_frames
                 self.passer = -1
                 self._next_plan = w.frame
+                self._sync_macro()
             event = self._judge()
             if event == "received" and self.kicker >= 0 and not self.shot and self._holder != self.kicker:
                 passed = True
@@ -390,31 +392,39 @@ class Offense5on4Env(SoccerParallelEnv):
                                            PERM_TABLE, PERM_COUNTS, self._kp, self.passer, w.frame, bx, by, bvx,
                                            bvy, 2.0)
         self._icpt = self._icpt_xy.tolist()
+        self._ints[kof.INT_ICPT] = self.interceptor
         self._next_plan = w.frame + self.opt.script_period
+
+    def _sync_macro(self) -> None:
+        """Write what `kernels_offense.offense_frame` reads of the passer's macro action and the kick
+        in flight into its packed arrays (at a decision, a kick and a dribble turning into a shot)."""
+        ints, P = self._ints, self.passer
+        passing = self.kicker >= 0 and not self.shot
+        if P < 0 or self.action < DRIBBLE_SHOOT:  # a pass to the receiver (or no passer)
+            kind, aim = 0, (0.0, 0.0)
+        elif not self.shooting:  # dribble toward the blue goal's centre
+            kind, aim = 1, (self.world.field.half_length, 0.0)
+        else:
+            kind, aim = 2, self._aim
+        ints[kof.INT_PASSER], ints[kof.INT_KIND], ints[kof.INT_R] = P, kind, self._receiver if kind == 0 else -1
+        ints[kof.INT_CATCHER], ints[kof.INT_IDLE] = (self._receiver, BALL_HOLD) if passing else (-1, BALL_FREE)
+        self._floats[kof.FLOAT_AIM:kof.FLOAT_ICPT] = aim
 
     def _control(self) -> None:
         """This frame's commands and ball-device modes for all nine robots, the passer's macro action
         and the scripted players', and the next body velocities, in one compiled call
-        (`kernels_offense.offense_frame`)."""
+        (`kernels_offense.offense_frame`; what changes only at a decision, a kick or a replan is in its
+        arrays already)."""
         w = self.world
         P = self.passer
         _, bx, by, bvx, bvy, bw = w.s[BALL]
-        passing = self.kicker >= 0 and not self.shot
-        catcher, idle = (self._receiver, BALL_HOLD) if passing else (-1, BALL_FREE)
-        ban = w.frame < self._ban_frames
-        tx, ty = self._icpt
-        if P < 0 or self.action < DRIBBLE_SHOOT:  # a pass to the receiver (or no passer)
-            kind, ax, ay, region, touch = 0, 0.0, 0.0, False, False
-        elif not self.shooting:  # dribble toward the blue goal's centre
-            kind, ax, ay, region, touch = 1, w.field.half_length, 0.0, P in w.in_region, w.last_touch == P
-        else:
-            kind, (ax, ay), region, touch = 2, self._aim, False, False
-        r = self._receiver if kind == 0 else -1
-        if kof.offense_frame(w._flat, self._cmd, w._cmd, self._ints, self._floats, P, kind, r, ax, ay, region, touch,
-                             catcher, idle, w.frame, ban, self.interceptor, tx, ty, bx, by, bvx, bvy, bw, 2.0) < 0:
+        region, touch, ban = P in w.in_region, w.last_touch == P, w.frame < self._ban_frames
+        if kof.offense_frame(w._flat, self._cmd, w._cmd, self._ints, self._floats, region, touch, w.frame, ban, bx, by,
+                             bvx, bvy, bw, 2.0) < 0:
             self._aim_shot()
-            kof.offense_frame(w._flat, self._cmd, w._cmd, self._ints, self._floats, P, 2, -1, *self._aim, False,
-                              False, catcher, idle, w.frame, ban, self.interceptor, tx, ty, bx, by, bvx, bvy, bw, 2.0)
+            self._sync_macro()
+            kof.offense_frame(w._flat, self._cmd, w._cmd, self._ints, self._floats, False, False, w.frame, ban, bx, by,
+                              bvx, bvy, bw, 2.0)
 
     def _aim_shot(self) -> None:
         """Dribble-shoot turns into shooting: aim at the open part of the mouth, turned by the aim error."""
