@@ -27,7 +27,7 @@ from envs.kernels import _detour, around_area as _around_area, best_assignment, 
 _PERMS = [list(itertools.permutations(range(4), k)) for k in range(5)]
 _PERM_ROWS = [np.array(perms, dtype=np.int64).reshape(len(perms), k) for k, perms in enumerate(_PERMS)]
 _flatten, _pack_into = itertools.chain.from_iterable, struct.pack_into
-# All of them in one table for `kernels.offense_plan`: PERM_TABLE[k, :PERM_COUNTS[k], :k].
+# All of them in one table for `kernels_offense.offense_plan`: PERM_TABLE[k, :PERM_COUNTS[k], :k].
 PERM_COUNTS = np.array([len(perms) for perms in _PERMS], dtype=np.int64)
 PERM_TABLE = np.zeros((5, 24, 4), dtype=np.int64)
 for _k, _rows in enumerate(_PERM_ROWS):

@@ -104,7 +104,7 @@ Reset options: {"trial": k} sets the trial counter; {"scene": {"offense": 5 × (
 
 Speed: formation slots, defence roles, marking pairs and the interception point are replanned every
 `script_period` frames (default 3: 10 Hz) and right after every kick; observations are computed only
-at decisions. Each of these, and each frame's commands, is one compiled call (`envs.kernels`) on the
+at decisions. Each of these, and each frame's commands, is one compiled call (`envs.kernels_offense`) on the
 world's state array, bit-for-bit the plain-float Python it replaced (`envs.behaviours`,
 `envs.formation`, `envs.sensors`: still the reference, and what the 3-on-1 game runs).
 """
@@ -119,7 +119,6 @@ import numpy as np
 
 from envs import behaviours as bh
 from envs.formation import PERM_COUNTS, PERM_TABLE, open_goal_point, teammate_order
-from envs import kernels as kn
 from envs import kernels_offense as kof
 from envs.options import parse_options
 from envs.render import CYAN, MAGENTA
@@ -237,30 +236,30 @@ class Offense5on4Env(SoccerParallelEnv):
         self._marks = self._ints[kof.INT_MARKS:kof.INT_PASSER].reshape(N_DEF - 1, 2)  # (blocker, receiver) rows
         self._slot_xy = self._floats[kof.FLOAT_SLOTS:kof.FLOAT_K].reshape(N_OFF, 2)  # each attacker's formation target
         self._limits = self._floats[kof.FLOAT_LIMITS:kof.FLOAT_AIM]  # `World`'s, copied at each reset
-        k = self._floats[kof.FLOAT_K:kof.FLOAT_LIMITS]  # constants of `kernels.offense_commands`
-        k[[kn.K_VMAX, kn.K_POS_GAIN, kn.K_TURN_GAIN, kn.K_GX, kn.K_STOP, kn.K_GAP]] = (
+        k = self._floats[kof.FLOAT_K:kof.FLOAT_LIMITS]  # constants of `kernels_offense.offense_commands`
+        k[[kof.K_VMAX, kof.K_POS_GAIN, kof.K_TURN_GAIN, kof.K_GX, kof.K_STOP, kof.K_GAP]] = (
             w.params.max_speed, bh.POS_GAIN, bh.TURN_GAIN, f.half_length, 2.0, opt.mark_gap)
-        k[[kn.K_X_IN, kn.K_Y_IN, kn.K_DEPTH_PAD, kn.K_HALF_LENGTH, kn.K_PAD]] = (
+        k[[kof.K_X_IN, kof.K_Y_IN, kof.K_DEPTH_PAD, kof.K_HALF_LENGTH, kof.K_PAD]] = (
             self._ban_x, self._ban_y, f.penalty_depth + pad, f.half_length, pad)
         reach = w.params.robot_radius + w.params.ball_radius
-        k[[kn.K_REACH, kn.K_HOLDING, kn.K_KICK_SPEED, kn.K_PASS_LEAD, kn.K_SHOOT_DISTANCE, kn.K_SHOT_RANGE,
-           kn.K_PRESS2]] = (reach, reach + 0.05, w.params.kick_speed, opt.pass_lead, opt.shoot_distance,
+        k[[kof.K_REACH, kof.K_HOLDING, kof.K_KICK_SPEED, kof.K_PASS_LEAD, kof.K_SHOOT_DISTANCE, kof.K_SHOT_RANGE,
+           kof.K_PRESS2]] = (reach, reach + 0.05, w.params.kick_speed, opt.pass_lead, opt.shoot_distance,
                             opt.shot_range, opt.dribble_stop_distance ** 2)
         self._k = k
         cam, omni = self.sensors.normal_camera, self.sensors.omni_camera
-        ko = np.zeros(kn.O_N)  # constants of `kernels.offense_observations`, as `sensors` computes them
-        ko[[kn.O_NORMAL_RANGE, kn.O_HALF_HFOV, kn.O_HALF_VFOV, kn.O_PITCH, kn.O_HEIGHT, kn.O_OMNI_RANGE]] = (
+        ko = np.zeros(kof.O_N)  # constants of `kernels_offense.offense_observations`, as `sensors` computes them
+        ko[[kof.O_NORMAL_RANGE, kof.O_HALF_HFOV, kof.O_HALF_VFOV, kof.O_PITCH, kof.O_HEIGHT, kof.O_OMNI_RANGE]] = (
             cam.max_range, cam.hfov / 2.0, cam.vfov / 2.0, cam.pitch, cam.height, omni.max_range)
-        ko[[kn.O_HX, kn.O_GW, kn.O_REACH]] = (
+        ko[[kof.O_HX, kof.O_GW, kof.O_REACH]] = (
             f.half_length, f.goal_width / 2.0, w.params.robot_radius + w.params.ball_radius + 0.05)
         self._ko = ko
         self._order_rows = np.zeros((N_OFF, N_OFF - 1), dtype=np.int64)
-        kp = np.zeros(kn.P_N)  # constants of `kernels.offense_plan`, as `formation.rectangle_slots` has them
+        kp = np.zeros(kof.P_N)  # constants of `kernels_offense.offense_plan`, as `formation.rectangle_slots` has them
         hl, hw = opt.formation_length / 2.0, opt.formation_width / 2.0
-        kp[[kn.P_SHIFT, kn.P_HL, kn.P_HW, kn.P_MX, kn.P_MY]] = (
+        kp[[kof.P_SHIFT, kof.P_HL, kof.P_HW, kof.P_MX, kof.P_MY]] = (
             opt.formation_shift, hl, hw, max(0.0, f.half_length - opt.start_inset - hl),
             max(0.0, f.half_width - opt.start_inset - hw))
-        kp[[kn.P_DECEL, kn.P_VMAX, kn.P_RADIUS]] = (w.params.ball_rolling_decel, w.params.max_speed, pad)
+        kp[[kof.P_DECEL, kof.P_VMAX, kof.P_RADIUS]] = (w.params.ball_rolling_decel, w.params.max_speed, pad)
         self._kp = kp
         self._icpt_xy = self._floats[kof.FLOAT_ICPT:kof.FLOAT_N]
 
@@ -385,10 +384,10 @@ class Offense5on4Env(SoccerParallelEnv):
     # ----------------------------------------------------------------------------- scripts
     def _plan(self) -> None:
         """Replan the scripted players' targets: formation slots, defence roles, marks, interception
-        (compiled: `kernels.offense_plan`)."""
+        (compiled: `kernels_offense.offense_plan`)."""
         w = self.world
         _, bx, by, bvx, bvy, _ = w.s[BALL]
-        self.interceptor = kn.offense_plan(w._flat, self._slot_xy, self._marks, self._icpt_xy, self._go_until,
+        self.interceptor = kof.offense_plan(w._flat, self._slot_xy, self._marks, self._icpt_xy, self._go_until,
                                            PERM_TABLE, PERM_COUNTS, self._kp, self.passer, w.frame, bx, by, bvx,
                                            bvy, 2.0)
         self._icpt = self._icpt_xy.tolist()
@@ -469,14 +468,14 @@ class Offense5on4Env(SoccerParallelEnv):
 
     # ------------------------------------------------------------------------ observations
     def _observe_all(self) -> dict[str, np.ndarray]:
-        """All nine observations in one compiled call (`kernels.offense_observations`), rows of one fresh
+        """All nine observations in one compiled call (`kernels_offense.offense_observations`), rows of one fresh
         array; with sensor noise (random draws in agent order) through `_observe`."""
         if self._noisy:
             return super()._observe_all()
         w = self.world
         s = w.s
         out = np.zeros((N_OFF + N_DEF, len(TEAM_OBS_NAMES["offense"])))
-        kn.offense_observations(w._flat, out, self._order_rows, w.cooldown, self._ko, s[BALL][1], s[BALL][2],
+        kof.offense_observations(w._flat, out, self._order_rows, w.cooldown, self._ko, s[BALL][1], s[BALL][2],
                                 self.decider, self.interceptor, self.outcome is None,
                                 1.0 if w.frame < self._ban_frames else 0.0, max(0.0, self.opt.max_time - w.time), 2.0)
         out = out.astype(np.float32)  # round to nearest, as np.asarray(list, float32) did

@@ -368,7 +368,7 @@ def test_compiled_observations_equal_the_python_ones_bit_for_bit():
 def test_fused_frame_kernel_equals_the_separate_kernels_bit_for_bit():
     """`kernels_offense.offense_frame` = passer_command, offense_commands and World.step's
     body_velocities called one by one, as the frame loop called them before they were fused."""
-    from envs import kernels as kn
+    from envs import kernels as kn, kernels_offense as kof
     env = offense5on4_v0.parallel_env()
     control, checked, shots = env._control, [0], [0]
 
@@ -387,12 +387,12 @@ def test_fused_frame_kernel_equals_the_separate_kernels_bit_for_bit():
             else:
                 args = (2, -1, *env._aim, False, False)
             kind, r, tx, ty, reg, tch = args
-            modes[P] = kn.passer_command(w._flat, cmd, env._k, P, kind, r, tx, ty, bx, by, reg, tch, 2.0)
+            modes[P] = kof.passer_command(w._flat, cmd, env._k, P, kind, r, tx, ty, bx, by, reg, tch, 2.0)
             assert modes[P] >= 0
         passing = env.kicker >= 0 and not env.shot
-        kn.offense_commands(w._flat, cmd, modes, env._slot_xy, env._go_until, env._marks, env._k, P,
-                            env._receiver if passing else -1, 2 if passing else 0, w.frame,
-                            w.frame < env._ban_frames, env.interceptor, *env._icpt, bx, by, bvx, bvy)
+        kof.offense_commands(w._flat, cmd, modes, env._slot_xy, env._go_until, env._marks, env._k, P,
+                             env._receiver if passing else -1, 2 if passing else 0, w.frame,
+                             w.frame < env._ban_frames, env.interceptor, *env._icpt, bx, by, bvx, bvy)
         kn.body_velocities(w._flat, cmd, vel, w._limits, bvx, bvy, bw)
         assert cmd.tobytes() == env._cmd.tobytes() and modes.tobytes() == env._modes.tobytes()
         assert vel.tobytes() == w._cmd.tobytes()
