@@ -18,7 +18,7 @@ depend on which player reports first.
 """
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 
@@ -55,4 +55,55 @@ def circulate(gates: Sequence[Gate], base: dict, updated: Sequence[bool] | None 
     merged = merge_deltas(base, [{"Q": g.Q, "visits": g.visits} for g in movers])   # read only: no copies
     for g in gates:
         g.load(merged, share=True)   # one team table; a player copies it when it next learns
+    return merged
+
+
+def circulate_episode(gates: Mapping[str, Gate], base: dict, decisions: Sequence[tuple]) -> dict:
+    """One episode of learning and circulation: what ``Gate.update`` of every decision into its
+    player's copy (all copies holding ``base``), then ``circulate`` of the players that decided, gives,
+    bit for bit, computed on the touched (s, a) entries only.
+
+    ``decisions``: ``(player, s, a, r, tau, done)`` in the order taken; s' of one is the next one's s
+    (none after the last: an episode end). Each player's copy is ``base`` plus its own updates (an
+    overlay of the entries it touched): a backup reads the player's own earlier updates, never a
+    teammate's. The merge sums, per touched entry, the players' deltas in ``gates`` order (a player
+    that did not touch an entry has an exactly zero delta there, and +0.0 changes no sum), so the
+    result equals the dense ``merge_deltas``. The merged table is loaded into every gate (shared) and
+    returned. The cost is a few microseconds per decision instead of whole-table arithmetic per player:
+    the distributed master does this once per trial, serially (``benchmarks/scaling.py``).
+    """
+    Qb, Nb = base["Q"], base["visits"]
+    own: dict[str, dict[tuple[int, int], list[float]]] = {}     # player -> (s, a) -> [Q, visits]
+    for k, (player, s, a, r, tau, done) in enumerate(decisions):
+        gate = gates[player]
+        s2 = decisions[k + 1][1] if k + 1 < len(decisions) else None
+        mine = own.setdefault(player, {})
+        next_max = None
+        if not (done or s2 is None):
+            row = Qb[s2].tolist()
+            for (ss, aa), entry in mine.items():
+                if ss == s2:
+                    row[aa] = entry[0]
+            next_max = max(row)
+        entry = mine.get((s, a))
+        if entry is None:
+            entry = mine[(s, a)] = [float(Qb[s, a]), float(Nb[s, a])]
+        td = gate.target(r, tau, next_max) - entry[0]
+        entry[0] += gate.alpha * td
+        entry[1] += 1.0
+    Q, visits = np.array(Qb, dtype=float), np.array(Nb, dtype=float)
+    deciders = [own[player] for player in gates if player in own]      # in gates order: the sum's order
+    for e in sorted({e for mine in deciders for e in mine}):
+        q0, n0 = float(Qb[e]), float(Nb[e])
+        dq = dn = 0.0
+        for mine in deciders:
+            entry = mine.get(e)
+            if entry is not None:
+                dq += entry[0] - q0
+                dn += entry[1] - n0
+        Q[e], visits[e] = q0 + dq, n0 + dn
+    merged = dict(base)
+    merged["Q"], merged["visits"] = Q, visits
+    for g in gates.values():
+        g.hold(Q, visits)
     return merged

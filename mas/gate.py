@@ -77,11 +77,16 @@ class Gate:
         """One SMDP Q-learning backup; returns the TD error. ``s2`` is ignored when ``done``."""
         if self._shared:
             self.Q, self.visits, self._shared = self.Q.copy(), self.visits.copy(), False
-        target = float(r) if done else float(r) + self.gamma ** float(tau) * float(self.Q[s2].max())
+        target = self.target(r, tau, None if done else float(self.Q[s2].max()))
         td = target - float(self.Q[s, a])
         self.Q[s, a] += self.alpha * td
         self.visits[s, a] += 1.0
         return td
+
+    def target(self, r: float, tau: float, next_max: float | None) -> float:
+        """The SMDP backup target: ``r`` at an episode end (``next_max`` None), else
+        ``r + gamma ** tau * next_max`` (``next_max``: max_a' Q(s',a'))."""
+        return float(r) if next_max is None else float(r) + self.gamma ** float(tau) * next_max
 
     # ------------------------------------------------------------ snapshots
     def export(self) -> dict:
@@ -108,3 +113,10 @@ class Gate:
         self.Q = take(snapshot["Q"], dtype=float).reshape(self.n_states, self.n_actions)
         self.visits = take(snapshot["visits"], dtype=float).reshape(self.n_states, self.n_actions)
         self._shared = share
+
+    def hold(self, Q: np.ndarray, visits: np.ndarray) -> None:
+        """``load(share=True)`` of a team table already in this gate's shape and dtype (float64
+        ``(n_states, n_actions)`` arrays, as ``circulate_episode`` makes them), without re-checking."""
+        if Q.shape != self.Q.shape or visits.shape != self.visits.shape:
+            raise ValueError(f"gate table shape {Q.shape} differs from this gate's {self.Q.shape}")
+        self.Q, self.visits, self._shared = Q, visits, True

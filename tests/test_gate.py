@@ -12,7 +12,7 @@ import pytest
 
 import mas
 from envs.offense5on4 import parallel_env
-from mas.circulation import circulate, merge_deltas
+from mas.circulation import circulate, circulate_episode, merge_deltas
 from mas.estimation import ObsLayout, pass_features, receive_features, reconstruct_view, shot_features
 from mas.gate import Binarizer, Gate
 
@@ -178,6 +178,35 @@ def test_gate_smdp_q_update_on_a_hand_made_transition():
     assert g.act(2) == 1 and g.act(2, epsilon=1.0, rng=np.random.default_rng(0)) in range(5)
 
 
+@pytest.mark.parametrize("seed", range(6))
+def test_episode_circulation_equals_per_decision_updates_then_circulate(seed):
+    """The sparse episode merge gives the dense path's tables bit for bit: players that decide
+    several times, revisit an entry, back up through their own earlier update, share entries."""
+    rng = np.random.default_rng(seed)
+    n_states, players = 8, ["p0", "p1", "p2", "p3", "p4"]
+    start = Gate(n_states, 5, alpha=0.3, gamma=0.9)
+    start.Q[:] = rng.normal(size=start.Q.shape)
+    start.visits[:] = rng.integers(0, 5, size=start.visits.shape)
+    for episode in range(20):
+        base = start.export()
+        n = int(rng.integers(1, 9))
+        decisions = [(players[int(rng.integers(3))], int(rng.integers(n_states)), int(rng.integers(5)),
+                      float(rng.normal()), float(rng.uniform(0.1, 3.0)), k == n - 1 and bool(rng.integers(2)))
+                     for k in range(n)]
+        dense = {p: Gate.from_snapshot(base) for p in players}
+        for k, (p, s, a, r, tau, done) in enumerate(decisions):
+            s2 = decisions[k + 1][1] if k + 1 < n else None
+            dense[p].update(s, a, r, tau, s2, done or s2 is None)
+        want = circulate(list(dense.values()), base)
+        sparse = {p: Gate.from_snapshot(base) for p in players}
+        got = circulate_episode(sparse, base, decisions)
+        for name in ("Q", "visits"):
+            assert got[name].tobytes() == want[name].tobytes()
+            assert base[name].tobytes() == start.export()[name].tobytes()   # base left alone
+        assert all(g.Q.tobytes() == want["Q"].tobytes() for g in sparse.values())
+        start.load(got)
+
+
 def test_circulation_makes_every_table_the_merged_one():
     rng = np.random.default_rng(1)
     gates = [Gate(32, 5, alpha=0.2) for _ in range(5)]
@@ -302,6 +331,7 @@ def test_trial_log_keeps_the_window_totals_as_a_sum_over_the_window():
     class Scalars:
         def __init__(self):
             self.last = {}
+            self.scalars_due = True
 
         def scalar(self, tag, value, step):
             self.last[tag] = value
@@ -311,7 +341,12 @@ def test_trial_log_keeps_the_window_totals_as_a_sum_over_the_window():
     records = [{"outcome": ["success", "failure", "draw"][int(rng.integers(3))],
                 "actions": {n: int(rng.integers(4)) for n in ACTIONS}} for _ in range(30)]
     for k, rec in enumerate(records):
+        sink.scalars_due = k % 3 != 1   # a trial without TensorBoard scalars still enters the window
+        sink.last.clear()
         log.log(sink, k, rec, None)
+        if not sink.scalars_due:
+            assert sink.last == {}
+            continue
         window = [[r["actions"][n] for n in ACTIONS] for r in records[max(0, k - 6):k + 1]]
         tot = np.sum(window, axis=0)
         for n, c in zip(ACTIONS, tot):

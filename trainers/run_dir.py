@@ -81,14 +81,17 @@ class MetricsLogger:
             self._writer = SummaryWriter(log_dir=str(self.run_dir))
         self._start = time.perf_counter()
 
-    def write(self, record: dict[str, Any]) -> None:
+    def write(self, record: dict[str, Any], flush: bool = True) -> None:
+        """Append one trial's record (``flush=False``: the caller flushes, e.g. once after the
+        records of a batch of trials that finished together; ``flush()`` before reading the file)."""
         _check_record(record)
         self._file.write(json.dumps(record, default=_json_default) + "\n")
-        self._file.flush()
+        if flush:
+            self._file.flush()
         self.trials += 1
         self.counts[record["outcome"]] += 1
         self._recent.append(record["outcome"])
-        if self._writer is not None and self.trials % self.log_every == 0:
+        if self.scalars_due:
             step = record["trial"]
             for key, value in _numeric_fields(record):
                 if key != "trial":
@@ -96,6 +99,15 @@ class MetricsLogger:
             for outcome in OUTCOMES:
                 self.scalar(f"train/{outcome}_rate_{self._window}", self.recent_rate(outcome), step)
             self.scalar("perf/episodes_per_s", self.episodes_per_s(), step)
+
+    def flush(self) -> None:
+        self._file.flush()
+
+    @property
+    def scalars_due(self) -> bool:
+        """Whether the trial just written gets TensorBoard scalars (TensorBoard on, every ``log_every``
+        trials): a trial log computes its per-trial scalars only then."""
+        return self._writer is not None and self.trials % self.log_every == 0
 
     def scalar(self, tag: str, value: float, step: int) -> None:
         """One TensorBoard scalar; ``tag`` must start with train/, eval/ or perf/."""

@@ -359,8 +359,9 @@ def _run_ray(config, ctx, options: Options, state, start: int, program, shared, 
                     dt = time.perf_counter() - tm
                     merge_s += dt
                     for trial, rec, experience in out["results"]:
-                        logger.write(rec)
+                        logger.write(rec, flush=False)
                         trial_log.log(logger, trial, rec, experience)
+                    logger.flush()   # the batch's trials finished (were merged) together: one flush
                     first, last = batches[merged - 1][0], batches[merged - 1][-1]
                     staleness = first - (start + version_of(merged - 1) * B)  # trials missing from M_v
                     logger.scalar("perf/merge_ms", 1000 * dt / len(out["results"]), last)

@@ -96,7 +96,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from tqdm import tqdm
 
 import mas
-from mas.circulation import circulate
+from mas.circulation import circulate_episode
 from mas.estimation import FeatureBins, ObsLayout, Scene, pass_features, receive_features, shot_features
 from mas import estimation_kernel as kernel
 from mas.gate import Binarizer, Gate
@@ -323,12 +323,10 @@ class GateTeam:
         return self.binarizer(self.behaviours.values(obs, self.algo.estimators))
 
     def learn_episode(self, decisions: list[tuple]) -> None:
-        """``decisions``: (agent, s, a, r, tau, done) in order; s' of one is the next one's s."""
-        for k, (agent, s, a, r, tau, done) in enumerate(decisions):
-            s2 = decisions[k + 1][1] if k + 1 < len(decisions) else None
-            self.gates[agent].update(s, a, r, tau, s2, done or s2 is None)
-        deciders = {d[0] for d in decisions}
-        self.team = circulate(list(self.gates.values()), self.team, [a in deciders for a in self.gates])
+        """``decisions``: (agent, s, a, r, tau, done) in order; s' of one is the next one's s. Each
+        decider's copy learns its own decisions, then the team circulates (``circulate_episode``: the
+        same tables as ``Gate.update`` per decision and ``circulate``, on the touched entries only)."""
+        self.team = circulate_episode(self.gates, self.team, decisions)
 
     def load(self, snapshot: dict) -> None:
         for g in self.gates.values():
@@ -460,27 +458,33 @@ class GateTrialLog(TrialLog):
     def __init__(self, algo: GateAlgoConfig):
         self.recent: deque[str] = deque(maxlen=algo.window)
         self.recent_actions: deque[list[int]] = deque(maxlen=algo.window)
-        self._totals = [0] * len(ACTIONS)   # sum of recent_actions, kept as trials come and go (exact: ints)
+        # window sums kept as trials come and go (exact: ints): the driver logs every trial serially
+        self._totals = [0] * len(ACTIONS)
+        self._outcomes = dict.fromkeys(("success", "failure", "draw"), 0)
 
     def _push(self, outcome: str, actions: list[int]) -> None:
         if len(self.recent_actions) == self.recent_actions.maxlen:
             self._totals = [t - c for t, c in zip(self._totals, self.recent_actions[0])]
+            self._outcomes[self.recent[0]] -= 1
         self.recent.append(outcome)
         self.recent_actions.append(actions)
         self._totals = [t + c for t, c in zip(self._totals, actions)]
+        self._outcomes[outcome] += 1
 
     def log(self, logger, trial: int, record: dict, experience) -> None:
         self._push(record["outcome"], [record["actions"][n] for n in ACTIONS])
+        if experience is not None and experience.get("image") is not None:
+            logger.image("train/episode", experience["image"], trial)
+        if not logger.scalars_due:   # TensorBoard off, or not a log_every trial
+            return
         for o in ("success", "failure", "draw"):
             logger.scalar(f"train/{o}_rate", self.rate(o), trial)
         total = max(1, sum(self._totals))
         for n, c in zip(ACTIONS, self._totals):
             logger.scalar(f"train/action_freq/{n}", c / total, trial)
-        if experience is not None and experience.get("image") is not None:
-            logger.image("train/episode", experience["image"], trial)
 
     def rate(self, outcome: str) -> float:
-        return self.recent.count(outcome) / max(1, len(self.recent))
+        return self._outcomes[outcome] / max(1, len(self.recent))
 
     def state(self) -> dict:
         return {"recent": list(self.recent), "actions": [list(a) for a in self.recent_actions]}
