@@ -1,8 +1,20 @@
 """Env speed: frames/s, decisions/s, simulated s per wall s, and full frame vs bare `space.step`.
 
 Runs every registered game with uniformly random actions for the deciding agents and every scripted
-player running, single process. The bare-step baseline is timed in the same run on the same scene
-(the env's own pymunk Space right after the measured episodes), so machine noise cancels in the ratio.
+player running, single process. The bare-step baseline is timed in the same run on the same scenes:
+
+- *in play* (the target's baseline): the run is repeated exactly (same seeds, same actions) with a
+  timer around each of the env's own `cpSpaceStep` calls, so the baseline is the mean bare physics
+  step of the very scenes the frames simulated (contacts, ball at a robot, ...); the first step of
+  an episode, which goes through pymunk's validating `Space.step`, is not timed;
+- *after the run*: the env's space as the last episode left it, stepped 20 000 times in a row with
+  the bodies coasting (what earlier versions of this script printed: scene-dependent, ~0.8-1.3 us).
+
+The in-play figure is the scenes' cost, not a cold cache's: 5-on-4 scenes sampled from the run,
+rebuilt in a fresh World and stepped 50 times in a tight loop, cost the same (~2.2-2.5 us).
+
+Frame times come from the untimed pass. Target for 5-on-4 (issue 2): >= 1000 simulated s per wall s
+and a full frame <= 20x the bare step (in play).
 
     python benchmarks/env_speed.py [--decisions 3000] [--games pass3on1 offense5on4]
 """
@@ -20,7 +32,9 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import envs  # noqa: E402
-from envs.world import _cp_space_step  # noqa: E402
+import envs.world as world_module  # noqa: E402
+
+_cp_space_step = world_module._cp_space_step
 
 
 def bare_step_seconds(world, dt: float, repeats: int = 20000) -> float:
@@ -32,7 +46,8 @@ def bare_step_seconds(world, dt: float, repeats: int = 20000) -> float:
     return (time.perf_counter() - t) / repeats
 
 
-def measure(name: str, decisions: int, seed: int = 0) -> dict:
+def play(name: str, decisions: int, seed: int = 0):
+    """The random-play run: (env, frames, decisions, episodes, wall seconds)."""
     env = envs.make(name)
     rng = np.random.default_rng(seed)
     episode = 0
@@ -47,13 +62,55 @@ def measure(name: str, decisions: int, seed: int = 0) -> dict:
         _, _, _, _, info = env.step(actions)
         frames += info[env.possible_agents[0]]["frames"]
         done_decisions += 1
-    wall = time.perf_counter() - t
+    return env, frames, done_decisions, episode, time.perf_counter() - t
+
+
+def timer_overhead_seconds(n: int = 100_000) -> float:
+    """What the timer adds to one timed call: a timed no-op C call minus an untimed one."""
+    clock, noop, space = time.perf_counter, world_module._lib.cpSpaceSetIterations, world_module._lib.cpSpaceNew()
+    acc = [0.0, 0]
+    t = clock()
+    for _ in range(n):
+        noop(space, 10)
+    plain = (clock() - t) / n
+    for _ in range(n):
+        t = clock()
+        noop(space, 10)
+        acc[0] += clock() - t
+        acc[1] += 1
+    world_module._lib.cpSpaceFree(space)
+    return max(acc[0] / n - plain, 0.0)
+
+
+def in_play_step_seconds(name: str, decisions: int, seed: int = 0) -> tuple[float, int]:
+    """Mean duration of the env's own `cpSpaceStep` calls over a repeat of the run (and their count),
+    less the timer's own cost."""
+    clock = time.perf_counter
+    acc = [0.0, 0]
+
+    def timed_step(space, dt):
+        t = clock()
+        _cp_space_step(space, dt)
+        acc[0] += clock() - t
+        acc[1] += 1
+
+    world_module._cp_space_step = timed_step
+    try:
+        play(name, decisions, seed)
+    finally:
+        world_module._cp_space_step = _cp_space_step
+    return acc[0] / max(acc[1], 1) - timer_overhead_seconds(), acc[1]
+
+
+def measure(name: str, decisions: int, seed: int = 0) -> dict:
+    env, frames, done_decisions, episode, wall = play(name, decisions, seed)
     p = env.world.params
-    # Same scene: the env's space as the last episode left it (reset first if it ended).
+    # The scene the last episode left (reset first if it ended), coasting.
     if not env.agents:
         env.reset(seed=seed + episode + 1)
         env.step({a: 0 for a in env.agents})
-    bare = bare_step_seconds(env.world, p.frame_dt / p.substeps)
+    after = bare_step_seconds(env.world, p.frame_dt / p.substeps)
+    bare, n_steps = in_play_step_seconds(name, decisions, seed)
     frame_s = wall / frames
     return {
         "game": name,
@@ -63,6 +120,8 @@ def measure(name: str, decisions: int, seed: int = 0) -> dict:
         "episodes": episode + 1,
         "frame_us": frame_s * 1e6,
         "bare_step_us": bare * 1e6,
+        "bare_steps_timed": n_steps,
+        "bare_step_after_run_us": after * 1e6,
         "frame_over_bare_step": frame_s / bare,
         "frame_over_frame_physics": frame_s / (bare * p.substeps),
     }
@@ -74,7 +133,7 @@ def main(argv=None) -> None:
     ap.add_argument("--games", nargs="*", default=sorted(envs.GAMES))
     args = ap.parse_args(argv)
     print(f"{'game':<12} {'frames/s':>9} {'decisions/s':>11} {'sim s/wall s':>12} {'frame us':>9} "
-          f"{'bare step us':>12} {'frame/step':>10} {'frame/physics':>13}")
+          f"{'bare step us':>12} {'frame/step':>10} {'frame/physics':>13} {'step after run us':>17}")
     for name in args.games:
         try:
             importlib.import_module(envs.GAMES[name])
@@ -84,7 +143,9 @@ def main(argv=None) -> None:
         r = measure(name, args.decisions)
         print(f"{r['game']:<12} {r['frames_per_s']:9.0f} {r['decisions_per_s']:11.0f} {r['sim_s_per_wall_s']:12.0f} "
               f"{r['frame_us']:9.1f} {r['bare_step_us']:12.2f} {r['frame_over_bare_step']:10.1f} "
-              f"{r['frame_over_frame_physics']:13.1f}")
+              f"{r['frame_over_frame_physics']:13.1f} {r['bare_step_after_run_us']:17.2f}")
+    print("bare step: the env's own physics steps timed in a repeat of the run (same scenes); "
+          "frame/physics: a frame over its substeps' bare steps")
 
 
 if __name__ == "__main__":

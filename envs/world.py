@@ -75,6 +75,29 @@ class PhysicsParams:
     kick_half_width: float = 0.12  # ... and half width
 
 
+class _Body(pymunk.Body):
+    """pymunk.Body without the no-op attribute hook of pymunk's typing mixin (~0.5 µs per attribute
+    pymunk sets while building a body; a reset builds ~40 objects)."""
+
+    __slots__ = ()
+    __setattr__ = object.__setattr__
+
+
+class _Circle(pymunk.Circle):
+    __slots__ = ()
+    __setattr__ = object.__setattr__
+
+
+class _Poly(pymunk.Poly):
+    __slots__ = ()
+    __setattr__ = object.__setattr__
+
+
+class _Segment(pymunk.Segment):
+    __slots__ = ()
+    __setattr__ = object.__setattr__
+
+
 def _shape_props(shape, collision_type: int, elasticity: float, friction: float) -> None:
     """shape.collision_type, .elasticity, .friction = ..., set on the cpShape."""
     _set_type(shape, collision_type)
@@ -131,22 +154,22 @@ class World:
         space.iterations = 10
         self._shape_robot: dict[pymunk.Shape, int] = {}
         for i, (x, y, th) in enumerate(robot_poses):
-            body = pymunk.Body(p.robot_mass, pymunk.moment_for_circle(p.robot_mass, 0, p.robot_radius))
+            body = _Body(p.robot_mass, pymunk.moment_for_circle(p.robot_mass, 0, p.robot_radius))
             _set_position(body._body, (float(x), float(y)))
             _set_angle(body._body, float(th))
-            disc = pymunk.Circle(body, p.robot_radius)
+            disc = _Circle(body, p.robot_radius)
             _shape_props(disc._shape, _ROBOT, 0.3, 0.4)
             r, d, w = p.robot_radius, p.kick_depth, p.kick_half_width
-            region = pymunk.Poly(body, [(r - 0.02, -w), (r + d, -w), (r + d, w), (r - 0.02, w)])
+            region = _Poly(body, [(r - 0.02, -w), (r + d, -w), (r + d, w), (r - 0.02, w)])
             _set_sensor(region._shape, True)
             _set_type(region._shape, _KICK)
             space.add(body, disc, region)
             self._shape_robot[disc] = i
             self._shape_robot[region] = i
-        ball = pymunk.Body(p.ball_mass, pymunk.moment_for_circle(p.ball_mass, 0, p.ball_radius))
+        ball = _Body(p.ball_mass, pymunk.moment_for_circle(p.ball_mass, 0, p.ball_radius))
         _set_position(ball._body, (float(ball_pos[0]), float(ball_pos[1])))
         _set_velocity(ball._body, (float(ball_vel[0]), float(ball_vel[1])))
-        ball_shape = pymunk.Circle(ball, p.ball_radius)
+        ball_shape = _Circle(ball, p.ball_radius)
         _shape_props(ball_shape._shape, _BALL, p.ball_elasticity, 0.2)
         space.add(ball, ball_shape)
         self._ball = ball
@@ -193,8 +216,9 @@ class World:
         for s in (-1, 1):  # goal frames: two side nets and the back net
             segs += [((s * hx, gw), (s * (hx + gd), gw)), ((s * hx, -gw), (s * (hx + gd), -gw)),
                      ((s * (hx + gd), -gw), (s * (hx + gd), gw))]
+        static = space.static_body
         for a, b in segs:
-            seg = pymunk.Segment(space.static_body, a, b, 0.02)
+            seg = _Segment(static, a, b, 0.02)
             _shape_props(seg._shape, _WALL, 0.4, 0.5)
             space.add(seg)
 
