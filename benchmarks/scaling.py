@@ -3,13 +3,15 @@
 Measures, in one run, for each config (default: the Fig. 7 multi-module 3-on-1 learner and the Fig. 13
 5-on-4 gate, tensorboard off):
 - episodes/s of the in-process run (``--workers 0``: the single-process baseline) and of 1 and 2 Ray
-  workers (steady state: from the first merged batch to the end, so Ray and actor start-up are excluded);
+  workers (steady state: from the moment every worker has returned a batch to the end, so Ray's and the
+  actors' start-up, ~1.5-2.5 s here, is excluded), at ``--batch`` trials per call and the staleness that
+  keeps both workers busy, ``batch`` (one batch in flight beyond the oldest unmerged one);
 - Ray's per-call overhead (round trip of an empty actor method) and, per episode, the circulation
   (worker table load + master export/``ray.put``), the master's merge (trial-order replay) and all of
   the driver's serial work (its loop minus the time blocked in ``ray.wait``);
 - a projection of parallel efficiency at 8..256 workers from those costs, with the model printed.
 
-Run: ``python benchmarks/scaling.py [--trials 96] [--batch 16] [--rounds 3] [--config C ...]`` (or
+Run: ``python benchmarks/scaling.py [--trials 640] [--batch 32] [--rounds 3] [--config C ...]`` (or
 ``mas bench scaling ...``). The gate's behaviour modules come from its pretrain cache (``runs/cache``
 under the checkout; pretrained there first if missing, which takes minutes).
 The three modes run in interleaved rounds and the best round of each counts (by frames/s).
@@ -61,7 +63,7 @@ def train(config_path: Path, trials: int, options, seed: int = 0) -> dict:
 def steady_eps(out: dict) -> float:
     if out["mode"] == "in-process":
         return out["trials"] / out["total_s"]
-    return (out["trials"] - out["first_batch"]) / max(out["wall_s"] - out["first_merge_s"], 1e-9)
+    return (out["trials"] - out["steady_from_trial"]) / max(out["wall_s"] - out["steady_from_s"], 1e-9)
 
 
 def steady_fps(out: dict) -> float:
@@ -70,7 +72,7 @@ def steady_fps(out: dict) -> float:
     so frames/s is the compute-fair rate; episodes/s is what the issue asks for."""
     if out["mode"] == "in-process":
         return sum(out["frames"]) / out["total_s"]
-    return sum(out["frames"][out["first_batch"]:]) / max(out["wall_s"] - out["first_merge_s"], 1e-9)
+    return sum(out["frames"][out["steady_from_trial"]:]) / max(out["wall_s"] - out["steady_from_s"], 1e-9)
 
 
 def call_overhead(config_path: Path, n: int = 300) -> float:
@@ -152,8 +154,9 @@ def measure(config_path: Path, args) -> dict:
 
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--trials", type=int, default=96, help="trials per run")
-    ap.add_argument("--batch", type=int, default=16)
+    ap.add_argument("--trials", type=int, default=640, help="trials per run (the steady state needs a few "
+                    "batches per worker after start-up)")
+    ap.add_argument("--batch", type=int, default=32, help="trials per remote call")
     ap.add_argument("--rounds", type=int, default=3, help="interleaved rounds; the best of each mode counts")
     ap.add_argument("--config", action="append", type=Path, metavar="C",
                     help="experiment config (repeatable; default: the Fig. 7 multi-module and the 5-on-4 gate)")

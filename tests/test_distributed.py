@@ -113,6 +113,40 @@ def test_module_assignment_is_the_learners():
         worker.close()
 
 
+def test_published_master_loads_as_an_exact_private_copy():
+    """What the learner ships (``MODULAR.publish``, pickled) is the master itself: a worker loads copies
+    equal to it, sweep queue included, learns on them without touching the master, and plays exactly as
+    on a second copy of the same version."""
+    import pickle
+
+    from trainers.distributed.program import MODULAR
+
+    config = load_config(CFG, ["trials=8", *TINY])
+    worker = Worker(config.model_dump(mode="json"))
+    other = Worker(config.model_dump(mode="json"))
+    try:
+        master = TabularTeam(worker.env, config.algo.learners, config.seed)
+        for _trial, _rec, transitions in worker.run_batch([0, 1, 2], 0, master.export())["results"]:
+            apply_trial(master, transitions)
+        blob = pickle.dumps(MODULAR.publish(master), protocol=5)
+        before = master.export()
+        worker.team.load(pickle.loads(blob))
+        copy = worker.team.team.agents["passer_0"]
+        assert copy is not master.agents["passer_0"] and copy.assign_modules is False
+        assert same(worker.team.team.export(), before)
+        assert np.array_equal(copy.modules[0].planner._heap, master.agents["passer_0"].modules[0].planner._heap)
+        out = worker.run_batch([3, 4, 5], 1, blob)
+        assert same(master.export(), before)                   # the worker learned on its own copy
+        assert not same(worker.team.team.export(), before)
+        again = other.run_batch([3, 4, 5], 1, blob)
+        played = [[({k: v for k, v in rec.items() if k != "wall_s"}, exp) for _, rec, exp in o["results"]]
+                  for o in (out, again)]
+        assert played[0] == played[1]
+    finally:
+        worker.close()
+        other.close()
+
+
 def _cli(*args: str) -> list[str]:
     return [sys.executable, "-m", "trainers.cli", "train", *args]
 

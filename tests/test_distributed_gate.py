@@ -47,6 +47,8 @@ def local_ray():
 class Logger(MetricsLogger):
     """No event files; keeps the scalars and images it was given."""
 
+    takes_scalars = True  # as a TensorBoard logger: the trial logs compute their scalars for it
+
     def __init__(self, run_dir):
         super().__init__(run_dir, tensorboard=False)
         self.scalars: list[tuple[str, float, int]] = []

@@ -104,10 +104,15 @@ class MetricsLogger:
         self._file.flush()
 
     @property
+    def takes_scalars(self) -> bool:
+        """Whether ``scalar`` records anything (TensorBoard on; a logger that keeps them elsewhere says so)."""
+        return self._writer is not None
+
+    @property
     def scalars_due(self) -> bool:
-        """Whether the trial just written gets TensorBoard scalars (TensorBoard on, every ``log_every``
+        """Whether the trial just written gets TensorBoard scalars (``takes_scalars``, every ``log_every``
         trials): a trial log computes its per-trial scalars only then."""
-        return self._writer is not None and self.trials % self.log_every == 0
+        return self.takes_scalars and self.trials % self.log_every == 0
 
     def scalar(self, tag: str, value: float, step: int) -> None:
         """One TensorBoard scalar; ``tag`` must start with train/, eval/ or perf/."""

@@ -26,8 +26,9 @@ Schedule (deterministic, independent of timing and of how many workers there are
   (its *staleness*, logged as ``perf/staleness``): the bound is enforced by not dispatching batch ``j``
   before batch ``j - lag`` is merged, i.e. at most ``lag + 1`` batches are in flight;
   ``max_staleness=0`` is the sequential schedule (one batch at a time).
-- ``M_v`` travels to the workers pickled by value (inlined into the task) when it is small (the
-  gate's tables), else through one ``ray.put`` per version (the modular tables, megabytes).
+- ``M_v`` travels to the workers as one pickle (``program.publish``), by value (inlined into the task)
+  when it is small (the gate's tables), else through one ``ray.put`` per version (the modular tables,
+  megabytes).
 - Defaults (:meth:`Options.schedule`): staleness first, because stale tables slow this kind of
   learner (a success feeds back into the policy only once it is merged, and the Fig. 7 learner then
   explores more and assigns its second module too early): from 3 workers on, ``batch = 1`` and
@@ -123,7 +124,8 @@ def run(config, ctx, options: Options | None = None) -> dict[str, Any]:
 
     Returns a summary: ``{"mode", "workers", "trials", "restarts", "lag", "merge_s", "wall_s"}`` (Ray runs
     add ``apply_s`` (merge without export/put), ``load_s``/``play_s`` (summed over workers), ``batch``,
-    ``first_merge_s``/``first_batch`` (for steady-state rates)).
+    ``steady_from_s``/``steady_from_trial`` (for steady-state rates: the moment every worker had returned
+    a batch, i.e. was up, and the trials merged by then)).
     """
     options = options or Options(workers=ctx.workers, address=ctx.address)
     run_dir = Path(ctx.run_dir)
@@ -289,17 +291,20 @@ def _run_ray(config, ctx, options: Options, state, start: int, program, shared, 
         suspect = [False] * n_workers
         idle = deque(range(n_workers))
         retry: deque[int] = deque()                      # batches to re-run (their worker died)
-        tables0 = master.export()
-        # v -> M_v for the calls: small tables (the gate's) pickled now and passed by value, inlined into
-        # each task (a put costs ~1 ms of driver time per version); large ones put once in the object store
-        by_value = len(pickle.dumps(tables0)) < INLINE_BYTES
-        publish = pickle.dumps if by_value else ray.put
-        versions = {0: publish(tables0)}
+        def publish():
+            """M_v for the calls, pickled once: small (the gate's tables) passed by value, inlined into each
+            task (a put costs ~1 ms of driver time per version); large put once in the object store."""
+            blob = pickle.dumps(program.publish(master), protocol=5)
+            return blob if len(blob) < INLINE_BYTES else ray.put(blob)
+
+        versions = {0: publish()}
         inflight: dict = {}                              # ObjectRef -> (batch, worker)
         done_results: dict[int, dict] = {}
         next_batch = merged = restarts = 0
         merge_s = apply_s = load_s = play_s = wait_s = wait_cpu_s = 0.0
-        first_merge_s = None
+        steady_from_s, steady_from_trial = None, 0
+        returned: set[int] = set()                       # workers that have returned a batch
+        merged_trials = 0
         t0, cpu0 = time.perf_counter(), time.thread_time()   # cpu: this thread's, the driver's own work
         logger.scalar("perf/workers", n_workers, start)
 
@@ -343,6 +348,9 @@ def _run_ray(config, ctx, options: Options, state, start: int, program, shared, 
                             idle.append(w)
                         continue
                     suspect[w] = False
+                    returned.add(w)
+                    if steady_from_s is None and len(returned) == n_workers:
+                        steady_from_s, steady_from_trial = time.perf_counter() - t0, merged_trials
                     load_s, play_s = load_s + out["load_s"], play_s + out["play_s"]
                     done_results[j] = out
                     idle.append(w)
@@ -353,7 +361,8 @@ def _run_ray(config, ctx, options: Options, state, start: int, program, shared, 
                         program.apply(master, experience)
                     apply_s += time.perf_counter() - tm
                     merged += 1
-                    versions[merged] = publish(master.export())
+                    merged_trials += len(out["results"])
+                    versions[merged] = publish()
                     for v in [v for v in versions if v < merged - lag]:
                         del versions[v]
                     dt = time.perf_counter() - tm
@@ -368,8 +377,6 @@ def _run_ray(config, ctx, options: Options, state, start: int, program, shared, 
                     logger.scalar("perf/staleness", staleness, last)
                     logger.scalar("perf/workers", n_workers - sum(f > options.max_restarts for f in failures), last)
                     logger.scalar("perf/restarts", restarts, last)
-                    if first_merge_s is None:
-                        first_merge_s = time.perf_counter() - t0
                     bar.update(len(out["results"]))
                     _postfix(bar, logger, last + 1 - start, t0, workers=n_workers)
                     if _due(options, first, last + 1, config.trials):
@@ -380,9 +387,9 @@ def _run_ray(config, ctx, options: Options, state, start: int, program, shared, 
         program.save(run_dir, config, master.export(), shared)
         return {"mode": "ray", "workers": n_workers, "trials": config.trials - start, "restarts": restarts,
                 "lag": lag, "batch": B, "merge_s": merge_s, "apply_s": apply_s, "load_s": load_s,
-                "play_s": play_s, "wait_s": wait_s, "first_merge_s": first_merge_s,
+                "play_s": play_s, "wait_s": wait_s, "steady_from_s": steady_from_s, "steady_from_trial": steady_from_trial,
                 "driver_cpu_s": driver_cpu_s,
-                "first_batch": len(batches[0]) if batches else 0, "wall_s": time.perf_counter() - t0}
+                "wall_s": time.perf_counter() - t0}
     finally:
         for actor in actors:
             try:

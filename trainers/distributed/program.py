@@ -11,8 +11,12 @@ up), which answers:
   workers on other cluster nodes share no disk with the driver. It may write files the run folder needs.
 - ``make_env(config, playing=)``: the env of a player (``playing=True``) or of the master.
 - ``master(config, env, shared)``: the master tables, an object with ``export() -> tables`` (a plain
-  picklable snapshot: what workers load, what checkpoints and ``save`` take) and ``load(tables)``;
+  picklable snapshot: what checkpoints and ``save`` take) and ``load(tables)``;
   ``apply(master, experience)`` learns one trial's experience into it (the learner calls it in trial order).
+- ``publish(master)``: what the workers get of a master version, pickled once by the learner; the
+  player's ``load`` takes it. Default ``master.export()``; the modular program publishes the live
+  learner objects, which a worker unpickles ready to play in ~3 ms, where rebuilding them from the plain
+  snapshot (``from_snapshot``) cost ~9 ms (3-on-1 tables, 1440 states x 27 actions, two modules).
 - ``player(config, env, shared)``: what a worker hosts: ``load(tables)`` and ``play(env, trial) ->
   (trial, record, experience)``; it learns from its own trials as the single-process run does, and draws
   trial ``trial``'s action noise from a stream of that trial's own (independent of which worker plays it).
@@ -49,6 +53,7 @@ from typing import Any
 
 import numpy as np
 
+from mas import ModularAgent
 from trainers.tabular import TabularTeam, episode_seed
 
 Transition = tuple  # (s: int, a: int, r: float, s2: int | None, tau: float, done: bool)
@@ -104,6 +109,10 @@ class Program(ABC):
     def apply(self, master, experience) -> None:
         """See the module docstring."""
 
+    def publish(self, master) -> Any:
+        """What workers load of this master version (see the module docstring)."""
+        return master.export()
+
     @abstractmethod
     def player(self, config, env, shared):
         """See the module docstring."""
@@ -157,8 +166,16 @@ class RecordingTeam:
             agent.observe = _recorder(agent, self.log[name])
             agent.assign_modules = False  # the learner assigns modules, on the complete experience
 
-    def load(self, snapshot: dict) -> None:
-        self.team.load(snapshot)
+    def load(self, tables: dict) -> None:
+        """Play on ``tables``: a plain snapshot (``TabularTeam.export``) or the master's own learner
+        objects (``ModularProgram.publish``, unpickled: this worker's private copies)."""
+        if tables and all(isinstance(agent, ModularAgent) for agent in tables.values()):
+            missing = set(self.team.agents) - set(tables)
+            if missing:
+                raise ValueError(f"published tables have no learner {sorted(missing)} (have {sorted(tables)})")
+            self.team.agents = {name: tables[name] for name in self.team.agents}
+        else:
+            self.team.load(tables)
         self._wrap()
 
     def play(self, env, trial: int, rng: np.random.Generator | None = None) -> TrialResult:
@@ -233,6 +250,12 @@ class ModularProgram(Program):
 
     def apply(self, master: TabularTeam, experience) -> None:
         apply_trial(master, experience)
+
+    def publish(self, master: TabularTeam) -> dict:
+        """The master's ``ModularAgent`` objects themselves: the learner pickles them (in-band, so a
+        worker's unpickled arrays are its own and writable); exact copies of the master, sweep queue
+        included, where a snapshot round trip would rebuild the queue."""
+        return master.agents
 
     def player(self, config, env, shared) -> RecordingTeam:
         return RecordingTeam(env, config)

@@ -41,15 +41,15 @@ class Worker:
         return True
 
     def run_batch(self, trials: list[int], version: int, tables: dict | bytes) -> dict[str, Any]:
-        """Play ``trials`` in order, starting from ``tables`` (master version ``version``; small tables
-        come pickled, by value).
+        """Play ``trials`` in order, starting from ``tables`` (master version ``version``, as the
+        program publishes it; the learner sends it pickled, by value or through the object store).
 
         The player learns from its own trials within the batch (as the single-process run does); the
         master applies the returned experience. Returns ``{"results": [TrialResult...], "load_s",
         "play_s", "pid"}``.
         """
         t0 = time.perf_counter()
-        if isinstance(tables, bytes):
+        if isinstance(tables, (bytes, bytearray, memoryview)):
             tables = pickle.loads(tables)
         self.team.load(tables)          # always: the local copy has learned from the previous batch
         self.loaded_version = version
