@@ -40,6 +40,7 @@ from typing import Iterable, NamedTuple
 import numpy as np
 
 from mas import _sweep
+from mas._pickling import pack, unpack
 from mas._snapshot import check_index, expect
 
 
@@ -86,10 +87,15 @@ class ForwardModel:
         state = dict(self.__dict__)
         for name in ("n", "r_sum", "tau_sum"):   # views of _stats: a pickle would copy them apart
             del state[name]
+        # compact (mas._pickling): the tables are mostly unvisited, the entry table has spare capacity
+        state["_stats"], state["_heads"] = pack(self._stats, 0.0), pack(self._heads, -1)
+        state["_ent"], state["_cnt"] = self._ent[:self._n_ent], self._cnt[:self._n_ent]
         return state
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
+        self._stats, self._heads = unpack(self._stats), unpack(self._heads)
+        self._ent, self._cnt = np.array(self._ent), np.array(self._cnt)   # own, writable arrays
         self._views()
 
     # ------------------------------------------------------------------ learning

@@ -39,6 +39,7 @@ import numpy as np
 from scipy import sparse
 
 from mas import _sweep
+from mas._pickling import pack, unpack
 from mas._snapshot import expect
 from mas.forward_model import ForwardModel
 
@@ -100,10 +101,16 @@ class Planner:
 
     def __getstate__(self) -> dict:
         keep = ("_Q", "_coef", "_V", "_U", "_queued", "_best", "_ctl")   # views: a pickle would copy them apart
-        return {k: v for k, v in self.__dict__.items() if k not in keep}
+        state = {k: v for k, v in self.__dict__.items() if k not in keep}
+        # compact (mas._pickling): F is mostly unvisited (s,a); heap rows past its size are never read
+        state["_F"], state["_heap"] = pack(self._F, 0.0), (self._heap[:int(self._ctl[0])], len(self._heap))
+        return state
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
+        rows, capacity = self._heap
+        self._F, self._heap = unpack(self._F), np.zeros((capacity, 2))
+        self._heap[:len(rows)] = rows
         self._views()
 
     # ------------------------------------------------------------------ queries

@@ -114,6 +114,42 @@ def test_monolithic_agent_merge_of_halves_equals_all(data):
     np.testing.assert_allclose(half.modules[0].planner.Q, whole.modules[0].planner.Q, atol=1e-7)
 
 
+def _internals(agent: ModularAgent) -> list[np.ndarray]:
+    out = []
+    for m in agent.modules:
+        model, planner = m.model, m.planner
+        out += [model._stats, model._heads, model._ent[:model._n_ent], model._cnt[:model._n_ent], planner._F,
+                planner._I, planner._heap[:int(planner._ctl[0])]]
+    return out
+
+
+def test_pickled_live_agent_is_compact_bit_identical_and_keeps_learning_identically():
+    """A pickle of the live learner (what distributed training ships) stores the mostly-empty tables
+    sparsely and restores every internal array bit for bit, -0.0 included; the copy then learns and plans
+    exactly as the original."""
+    from mas._pickling import Sparse, pack
+
+    rng = np.random.default_rng(5)
+    left, right = TabularMDP.ring(8, 2, +1), TabularMDP.ring(8, 2, -1)
+    agent = ModularAgent(40, 6, max_modules=2, window=10, patience=10, min_experience=100)
+    for t in left.transitions(800, rng) + right.transitions(300, rng):
+        agent.observe(*t)
+    agent.modules[0].planner._F[-1] = -0.0           # an entry equal to the fill value but for its sign bit
+    blob = pickle.dumps(agent, protocol=5)
+    assert len(blob) < 0.5 * len(pickle.dumps([a.copy() for a in _internals(agent)], protocol=5))
+    clone = pickle.loads(blob)
+    for a, b in zip(_internals(agent), _internals(clone)):
+        assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes() and b.flags.writeable
+    assert np.signbit(clone.modules[0].planner._F[-1])
+    assert len(clone.modules[0].planner._heap) == len(agent.modules[0].planner._heap)
+    for t in left.transitions(300, rng):
+        assert agent.observe(*t) == clone.observe(*t)
+    for a, b in zip(_internals(agent), _internals(clone)):
+        assert a.tobytes() == b.tobytes()
+    dense = np.arange(10.0)
+    assert pack(dense, 0.0) is dense and isinstance(pack(np.zeros(100), 0.0), Sparse)
+
+
 def test_agent_merge_pairs_modules_by_likelihood():
     rng = np.random.default_rng(8)
     left, right = TabularMDP.ring(8, 2, +1), TabularMDP.ring(8, 2, -1)
