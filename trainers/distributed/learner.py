@@ -34,8 +34,8 @@ Schedule (deterministic, independent of timing and of how many workers there are
   explores more and assigns its second module too early): from 3 workers on, ``batch = 1`` and
   ``max_staleness = workers - 1``, the least that keeps every worker busy (a trial lacks only the
   trials in flight); with 1 or 2 workers ``batch = 8`` and ``max_staleness = (workers - 1) * 8``
-  (0 or 8), because a batch's own trials are learned locally and shipping the tables costs about as
-  much as a 3-on-1 episode (see ``benchmarks/scaling.py``). ``mas reproduce workers`` (Fig. 7
+  (0 or 8), because a batch's own trials are learned locally and shipping the 3-on-1 tables (~6 ms
+  per version) is a good part of a 3-on-1 episode (~12 ms; see ``benchmarks/scaling.py``). ``mas reproduce workers`` (Fig. 7
   learner, 6 seeds): 1, 2 and 4 workers with these defaults within noise of the in-process run; 4
   workers at batch 2 and staleness 8 were not (second module assigned before the side switch in 6
   of 6 seeds, against 7 of 18 on 0-2 workers). A given ``--batch`` with no ``--max-staleness`` keeps
