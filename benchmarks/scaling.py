@@ -60,10 +60,20 @@ def train(config_path: Path, trials: int, options, seed: int = 0) -> dict:
     return out
 
 
+def _steady_window(out: dict) -> tuple[int, float]:
+    """(first trial, seconds) of a Ray run's steady state; a run too short for every worker to return a
+    batch before the end has none, so --trials must leave a few batches per worker."""
+    if out["steady_from_s"] is None or out["steady_from_trial"] >= out["trials"]:
+        raise SystemExit(f"scaling: {out['trials']} trials at batch {out['batch']} end before every worker is "
+                         f"up; raise --trials")
+    return out["steady_from_trial"], max(out["wall_s"] - out["steady_from_s"], 1e-9)
+
+
 def steady_eps(out: dict) -> float:
     if out["mode"] == "in-process":
         return out["trials"] / out["total_s"]
-    return (out["trials"] - out["steady_from_trial"]) / max(out["wall_s"] - out["steady_from_s"], 1e-9)
+    first, seconds = _steady_window(out)
+    return (out["trials"] - first) / seconds
 
 
 def steady_fps(out: dict) -> float:
@@ -72,7 +82,8 @@ def steady_fps(out: dict) -> float:
     so frames/s is the compute-fair rate; episodes/s is what the issue asks for."""
     if out["mode"] == "in-process":
         return sum(out["frames"]) / out["total_s"]
-    return sum(out["frames"][out["steady_from_trial"]:]) / max(out["wall_s"] - out["steady_from_s"], 1e-9)
+    first, seconds = _steady_window(out)
+    return sum(out["frames"][first:]) / seconds
 
 
 def call_overhead(config_path: Path, n: int = 300) -> float:
