@@ -62,6 +62,10 @@ def test_worker_count_does_not_change_the_result(tmp_path):
     assert max(staleness) == 3 and len(staleness) == 6  # one per batch, never above max_staleness
     tags = {tag for tag, _, _ in log.scalars}
     assert {"perf/workers", "perf/merge_ms", "perf/staleness"} <= tags
+    # the steady state (benchmarks/scaling.py) starts once every worker has returned a batch: with two
+    # workers at most one batch can be merged by then (the second is the other worker's, or in flight)
+    assert one["steady_from_trial"] == 0 and 0 <= two["steady_from_trial"] <= 3
+    assert 0 < two["steady_from_s"] < two["wall_s"]
 
 
 def test_outcomes_match_the_sequential_schedule_within_noise(tmp_path):
