@@ -95,7 +95,6 @@ class ForwardModel:
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
         self._stats, self._heads = unpack(self._stats), unpack(self._heads)
-        self._ent, self._cnt = np.array(self._ent), np.array(self._cnt)   # own, writable arrays
         self._views()
 
     # ------------------------------------------------------------------ learning

@@ -121,20 +121,28 @@ def test_published_master_loads_as_an_exact_private_copy():
 
     from trainers.distributed.program import MODULAR
 
-    config = load_config(CFG, ["trials=8", *TINY])
+    # no sweep budget: the master's sweep queue keeps what a rewarded transition queued (below), so the
+    # copy must carry a non-empty queue over
+    config = load_config(CFG, ["trials=8", *TINY, "algo.learners.passer_0.n_backups=0",
+                               "algo.learners.passer_0.episode_backups=0"])
     worker = Worker(config.model_dump(mode="json"))
     other = Worker(config.model_dump(mode="json"))
     try:
         master = TabularTeam(worker.env, config.algo.learners, config.seed)
         for _trial, _rec, transitions in worker.run_batch([0, 1, 2], 0, master.export())["results"]:
             apply_trial(master, transitions)
+        s, a, _r, s2, tau, _done = transitions["passer_0"][0]
+        master.agents["passer_0"].observe(s, a, 1.0, s2, tau)
         blob = pickle.dumps(MODULAR.publish(master), protocol=5)
         before = master.export()
         worker.team.load(pickle.loads(blob))
         copy = worker.team.team.agents["passer_0"]
         assert copy is not master.agents["passer_0"] and copy.assign_modules is False
         assert same(worker.team.team.export(), before)
-        assert np.array_equal(copy.modules[0].planner._heap, master.agents["passer_0"].modules[0].planner._heap)
+        mine, theirs = copy.modules[0].planner, master.agents["passer_0"].modules[0].planner
+        queued = int(theirs._ctl[0])
+        assert queued > 0 and int(mine._ctl[0]) == queued and len(mine._heap) == len(theirs._heap)
+        assert np.array_equal(mine._heap[:queued], theirs._heap[:queued])   # rows past the size are never read
         out = worker.run_batch([3, 4, 5], 1, blob)
         assert same(master.export(), before)                   # the worker learned on its own copy
         assert not same(worker.team.team.export(), before)

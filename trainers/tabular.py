@@ -148,10 +148,13 @@ class TabularTeam:
         return {name: agent.export() for name, agent in self.agents.items()}
 
     def load(self, snapshot: dict[str, Any]) -> None:
+        """Take over each learner from ``snapshot``: its ``export()``, or a ``ModularAgent`` itself (held as
+        given: distributed training unpickles the master's live agents, a worker's private copies)."""
         for name in self.agents:
             if name not in snapshot:
                 raise ValueError(f"tables have no learner {name!r} (have {sorted(snapshot)})")
-            self.agents[name] = ModularAgent.from_snapshot(snapshot[name])
+            agent = snapshot[name]
+            self.agents[name] = agent if isinstance(agent, ModularAgent) else ModularAgent.from_snapshot(agent)
 
     def play_episode(self, env, seed: int, options: dict | None = None,
                      epsilon: dict[str, float] | None = None) -> EpisodeStats:

@@ -304,7 +304,6 @@ def _run_ray(config, ctx, options: Options, state, start: int, program, shared, 
         merge_s = apply_s = load_s = play_s = wait_s = wait_cpu_s = 0.0
         steady_from_s, steady_from_trial = None, 0
         returned: set[int] = set()                       # workers that have returned a batch
-        merged_trials = 0
         t0, cpu0 = time.perf_counter(), time.thread_time()   # cpu: this thread's, the driver's own work
         logger.scalar("perf/workers", n_workers, start)
 
@@ -350,7 +349,8 @@ def _run_ray(config, ctx, options: Options, state, start: int, program, shared, 
                     suspect[w] = False
                     returned.add(w)
                     if steady_from_s is None and len(returned) == n_workers:
-                        steady_from_s, steady_from_trial = time.perf_counter() - t0, merged_trials
+                        steady_from_s = time.perf_counter() - t0
+                        steady_from_trial = sum(len(b) for b in batches[:merged])
                     load_s, play_s = load_s + out["load_s"], play_s + out["play_s"]
                     done_results[j] = out
                     idle.append(w)
@@ -361,7 +361,6 @@ def _run_ray(config, ctx, options: Options, state, start: int, program, shared, 
                         program.apply(master, experience)
                     apply_s += time.perf_counter() - tm
                     merged += 1
-                    merged_trials += len(out["results"])
                     versions[merged] = publish()
                     for v in [v for v in versions if v < merged - lag]:
                         del versions[v]

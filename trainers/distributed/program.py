@@ -53,7 +53,6 @@ from typing import Any
 
 import numpy as np
 
-from mas import ModularAgent
 from trainers.tabular import TabularTeam, episode_seed
 
 Transition = tuple  # (s: int, a: int, r: float, s2: int | None, tau: float, done: bool)
@@ -167,15 +166,8 @@ class RecordingTeam:
             agent.assign_modules = False  # the learner assigns modules, on the complete experience
 
     def load(self, tables: dict) -> None:
-        """Play on ``tables``: a plain snapshot (``TabularTeam.export``) or the master's own learner
-        objects (``ModularProgram.publish``, unpickled: this worker's private copies)."""
-        if tables and all(isinstance(agent, ModularAgent) for agent in tables.values()):
-            missing = set(self.team.agents) - set(tables)
-            if missing:
-                raise ValueError(f"published tables have no learner {sorted(missing)} (have {sorted(tables)})")
-            self.team.agents = {name: tables[name] for name in self.team.agents}
-        else:
-            self.team.load(tables)
+        """Play on ``tables``: a plain snapshot or the master's own learner objects (``TabularTeam.load``)."""
+        self.team.load(tables)
         self._wrap()
 
     def play(self, env, trial: int, rng: np.random.Generator | None = None) -> TrialResult:

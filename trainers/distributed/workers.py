@@ -49,7 +49,7 @@ class Worker:
         "play_s", "pid"}``.
         """
         t0 = time.perf_counter()
-        if isinstance(tables, (bytes, bytearray, memoryview)):
+        if isinstance(tables, bytes):
             tables = pickle.loads(tables)
         self.team.load(tables)          # always: the local copy has learned from the previous batch
         self.loaded_version = version
