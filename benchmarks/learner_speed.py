@@ -4,7 +4,9 @@
    config's 750): per trial, the learner time (discretising, action selection, model update,
    prioritized-sweeping planning, module selection and assignment, the between-episode replan)
    and the env time (everything else in ``TabularTeam.play_episode``: reset, physics, sensors),
-   both measured in the same run. Target: learner / env <= 5 %.
+   both measured in the same run. Target: learner / env <= 5 %. A second run with timers around
+   the learner's calls splits the learner time into observe (model update, planning, module
+   selection), the between-episode replan, act, discretize and the team's per-step loop.
 2. The wall time of the four Fig. 7 runs (one seed each) on ``--workers`` processes (default 2),
    as ``mas reproduce fig7 --seeds 1`` runs them (TensorBoard off). Target: <= 2 minutes on 2 cores.
 
@@ -24,11 +26,12 @@ sys.path.insert(0, str(ROOT))
 from trainers.config import load_config  # noqa: E402
 from trainers.games import make_env  # noqa: E402
 from trainers.tabular import TabularTeam, episode_seed  # noqa: E402
+from mas import Discretizer, ModularAgent  # noqa: E402
 
 
-def learner_fraction(trials: int | None) -> None:
+def _train(n: int) -> tuple[float, float, int, float]:
+    """(learner s, env s, decisions, wall s) of the first n trials of the Fig. 7 multi-module run."""
     config = load_config(ROOT / "configs" / "pass3on1_multi_schedule.yaml")
-    n = trials or config.trials
     env = make_env(config.game)
     team = TabularTeam(env, config.algo.learners, config.seed)
     learner = env_s = 0.0
@@ -41,11 +44,55 @@ def learner_fraction(trials: int | None) -> None:
         steps += stats.steps
     wall = time.perf_counter() - start
     env.close()
+    return learner, env_s, steps, wall
+
+
+def _breakdown(n: int) -> dict[str, float]:
+    """Seconds per part of the learner time, from a second run with timers around the learner's calls
+    (observe: model update, planning, module selection and assignment; act: the epsilon-greedy action;
+    discretize; replan: the between-episode sweep); the rest is the team's per-step loop."""
+    clock = time.perf_counter
+    spent = dict.fromkeys(("observe", "act", "replan", "discretize"), 0.0)
+    originals = []
+
+    def timed(cls, attr, key):
+        fn = getattr(cls, attr)
+        originals.append((cls, attr, fn))
+
+        def wrapper(*args, **kwargs):
+            t = clock()
+            out = fn(*args, **kwargs)
+            spent[key] += clock() - t
+            return out
+        setattr(cls, attr, wrapper)
+
+    for attr in ("observe", "act", "replan"):
+        timed(ModularAgent, attr, attr)
+    timed(Discretizer, "__call__", "discretize")
+    try:
+        learner, _, _, _ = _train(n)
+    finally:
+        for cls, attr, fn in originals:
+            setattr(cls, attr, fn)
+    spent["loop"] = learner - sum(spent.values())
+    return spent
+
+
+def learner_fraction(trials: int | None) -> None:
+    n = trials or load_config(ROOT / "configs" / "pass3on1_multi_schedule.yaml").trials
+    learner, env_s, steps, wall = _train(n)
     print(f"learner vs env, {n} trials of pass3on1_multi_schedule (one process):")
     print(f"  env time per trial      {1e3 * env_s / n:8.2f} ms   ({steps / n:.1f} decisions per trial)")
     print(f"  learner time per trial  {1e3 * learner / n:8.2f} ms")
     print(f"  learner / env           {learner / env_s:8.2%}   (target <= 5 %)")
     print(f"  wall                    {wall:8.1f} s")
+    parts = _breakdown(n)
+    total = sum(parts.values())
+    print("  where the learner time goes (a second run with timers around each call; shares of its learner time):")
+    for key, label in (("observe", "observe (model update, planning, module selection)"),
+                       ("replan", "replan between episodes"), ("act", "act (epsilon-greedy)"),
+                       ("discretize", "discretize"), ("loop", "the team's per-step loop")):
+        print(f"    {label:52s} {parts[key] / total:6.1%}   ~{parts[key] / total * learner / env_s:6.2%} of env")
 
 
 def fig7_wall(workers: int) -> None:

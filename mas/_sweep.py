@@ -1,5 +1,6 @@
 """Compiled (numba) loops of ``mas.planner`` and ``mas.forward_model``: the incremental backup of one
-(s,a), prioritized sweeping with its priority queue, and the linking of new model entries.
+(s,a), prioritized sweeping with its priority queue, the model's entry table (count, look-up, merge),
+a learning module's whole step (``learn``) and the greedy action.
 
 The expressions and their operation order are those of the pure-Python planner they replace
 (numba's default, no fastmath, allows no reassociation or fused multiply-add), so Q, V and U are
@@ -89,15 +90,21 @@ def _recompute(F, ent, cnt, heads, stats, gamma, sa):
 
 
 @njit(cache=True)
-def _row_max(F, I, S, A, s):
-    """V(s) = max_a Q(s,a) and best(s) = its first argmax (Python's ``max`` and ``list.index``)."""
-    r = s * A
+def _argmax(F, r, A):
+    """(max, first argmax) of F[r:r + A] (Python's ``max`` and ``list.index``)."""
     v = F[r]
     bi = 0
     for b in range(1, A):
         if F[r + b] > v:
             v = F[r + b]
             bi = b
+    return v, bi
+
+
+@njit(cache=True)
+def _row_max(F, I, S, A, s):
+    """V(s) = max_a Q(s,a) and best(s) = its first argmax."""
+    v, bi = _argmax(F, s * A, A)
     F[2 * S * A + s] = v
     I[s] = bi
     return v
@@ -221,23 +228,115 @@ def recompute(F, I, heap, ent, cnt, heads, stats, gamma, theta, sas):
     I[ctl] = size
 
 
-@njit("void(int64[:, ::1], int64[::1], int64, int64, int64)", cache=True)
-def link(ent, heads, SA, start, stop):
-    """Append entries start..stop-1 (sa, s' set) to their sa list (at the tail) and s' list (at the head)."""
-    for e in range(start, stop):
-        sa, x = ent[e, 0], ent[e, 1]
-        ent[e, 2] = -1
-        if heads[sa] < 0:
-            heads[sa] = e
-        else:
-            ent[heads[SA + sa], 2] = e
-        heads[SA + sa] = e
-        ent[e, 3] = heads[2 * SA + x]
-        heads[2 * SA + x] = e
+# ------------------------------------------------------------------ the model's entry table
+@njit(cache=True)
+def _find(ent, heads, sa, x):
+    """The entry of (sa, x), or -1: a walk of sa's successor list (a handful of entries in these games)."""
+    e = heads[sa]
+    while e >= 0:
+        if ent[e, 1] == x:
+            return e
+        e = ent[e, 2]
+    return -1
 
 
-@njit("void(float64[::1], int64[::1], float64[::1])", cache=True)
-def add_counts(cnt, eid, c):
-    """cnt[eid[k]] += c[k], in k order (repeated entries add up as a Python loop would)."""
-    for k in range(eid.shape[0]):
-        cnt[eid[k]] += c[k]
+@njit(cache=True)
+def _new_entry(ent, cnt, heads, SA, e, sa, x, c):
+    """Fill entry e with (sa, x, count c) and append it to sa's list (at the tail) and x's (at the head)."""
+    ent[e, 0], ent[e, 1], ent[e, 2] = sa, x, -1
+    cnt[e] = c
+    if heads[sa] < 0:
+        heads[sa] = e
+    else:
+        ent[heads[SA + sa], 2] = e
+    heads[SA + sa] = e
+    ent[e, 3] = heads[2 * SA + x]
+    heads[2 * SA + x] = e
+
+
+@njit(cache=True)
+def _count(ent, cnt, heads, stats, n_ent, s, a, x, r, tau, w):
+    """``ForwardModel.update``: n, r_sum, tau_sum of (s,a) and the count of (s,a,x), all weighted by w.
+
+    Returns the new entry count; the caller guarantees room for one more entry."""
+    stats[0, s, a] += w
+    stats[1, s, a] += w * r
+    stats[2, s, a] += w * tau
+    A = stats.shape[2]
+    sa = s * A + a
+    e = _find(ent, heads, sa, x)
+    if e >= 0:
+        cnt[e] += w
+        return n_ent
+    _new_entry(ent, cnt, heads, stats.shape[1] * A, n_ent, sa, x, w)
+    return n_ent + 1
+
+
+_MODEL = "int64[:, ::1], float64[::1], int64[::1], float64[:, :, ::1]"
+
+
+@njit(f"int64({_MODEL}, int64, int64, int64, int64, float64, float64, float64)", cache=True)
+def count(ent, cnt, heads, stats, n_ent, s, a, x, r, tau, w):
+    """``_count`` (indices checked by the caller: the kernel does not bounds-check)."""
+    return _count(ent, cnt, heads, stats, n_ent, s, a, x, r, tau, w)
+
+
+@njit(f"UniTuple(int64, 2)({_ARGS}, float64, float64, int64, int64, int64, int64, int64, float64, float64, "
+      "float64)", cache=True)
+def learn(F, I, heap, ent, cnt, heads, stats, gamma, theta, limit, n_ent, s, a, x, r, tau, w):
+    """A learning module's step in one call: ``_count`` then ``update`` of the planner at (s,a).
+
+    Returns (the new entry count, ``update``'s return value)."""
+    n_ent = _count(ent, cnt, heads, stats, n_ent, s, a, x, r, tau, w)
+    return n_ent, update(F, I, heap, ent, cnt, heads, stats, gamma, theta, s * stats.shape[2] + a, limit)
+
+
+@njit(f"UniTuple(float64, 2)({_MODEL}, float64, float64, int64, int64, int64)", cache=True)
+def prob(ent, cnt, heads, stats, prior_each, prior, s, a, x):
+    """(P(x|s,a), the Dirichlet posterior mean, and n(s,a)): ``ForwardModel.prob`` and ``visits``."""
+    n = stats[0, s, a]
+    e = _find(ent, heads, s * stats.shape[2] + a, x)
+    c = 0.0 if e < 0 else cnt[e]
+    return (c + prior_each) / (n + prior), n
+
+
+@njit(f"int64({_MODEL}, int64, int64[::1], int64[::1], float64[::1])", cache=True)
+def add_counts(ent, cnt, heads, stats, n_ent, sas, xs, cs):
+    """Add count cs[k] to (sas[k], xs[k]) in k order, a new entry (count 0 + cs[k]) for an unseen pair.
+
+    Returns the new entry count; the caller guarantees room for len(sas) more entries."""
+    SA = stats.shape[1] * stats.shape[2]
+    for k in range(sas.shape[0]):
+        e = _find(ent, heads, sas[k], xs[k])
+        if e < 0:
+            e = n_ent
+            _new_entry(ent, cnt, heads, SA, e, sas[k], xs[k], 0.0)
+            n_ent += 1
+        cnt[e] += cs[k]
+    return n_ent
+
+
+# ------------------------------------------------------------------ acting
+@njit("UniTuple(int64, 2)(float64[::1], int64, int64)", cache=True)
+def greedy(F, s, A):
+    """(first argmax of Q(s, .), how many entries equal the max): Python's ``max``, ``index``, ``count``."""
+    r = s * A
+    v, best = _argmax(F, r, A)
+    ties = 0
+    for b in range(A):
+        if F[r + b] == v:
+            ties += 1
+    return best, ties
+
+
+@njit("int64(float64[::1], int64, int64, int64)", cache=True)
+def nth_best(F, s, A, k):
+    """The k-th (from 0) action whose Q(s, .) equals the row max."""
+    r = s * A
+    v = _argmax(F, r, A)[0]
+    for b in range(A):
+        if F[r + b] == v:
+            if k == 0:
+                return b
+            k -= 1
+    return -1

@@ -8,10 +8,11 @@ planner reads).  Next-state counts are *sparse*: a dense ``[S, A, S]`` table wou
 states x 27 actions, while each (s,a) of a discretised game reaches only a handful of successors.
 They are an *entry table*, one entry per distinct (sa, s') ever counted (``sa = s * A + a``), in
 arrays that grow by doubling: the count, and two linked lists through the entries, per sa (its
-successors, in first-count order) and per s' (its predecessors, for prioritized sweeping); a dict
-(sa, s') -> entry finds an entry in O(1).  ``update`` is O(1): three array increments and one dict
-look-up.  Counts are floats so that soft (responsibility-weighted) updates and merges add exactly.
-See ``mas._sweep`` for the layout.
+successors, in first-count order) and per s' (its predecessors, for prioritized sweeping).  An entry
+is found by walking its sa's successor list (a handful of entries in these games), so everything lives
+in arrays the compiled kernels share: ``update``, ``prob`` and ``merge`` are compiled calls.  Counts are
+floats so that soft (responsibility-weighted) updates and merges add exactly.  See ``mas._sweep`` for
+the layout.
 
 Terminal transitions.  ``done=True`` sends the transition to one extra absorbing state with index
 ``terminal == n_states`` (its value is 0 in the planner); the s' given with a terminal transition
@@ -76,7 +77,6 @@ class ForwardModel:
         self._ent = np.zeros((16, 4), dtype=np.int64)               # (sa, s', next of sa, next of s')
         self._cnt = np.zeros(16)
         self._n_ent = 0
-        self._index: dict[int, int] = {}                             # sa * (S + 1) + s' -> entry
         self.total = 0.0
         self._views()
 
@@ -93,6 +93,7 @@ class ForwardModel:
         return state
 
     def __setstate__(self, state: dict) -> None:
+        state.pop("_index", None)   # the (sa, s') -> entry dict of pickles before the entries were walked
         self.__dict__.update(state)
         self._stats, self._heads = unpack(self._stats), unpack(self._heads)
         self._views()
@@ -100,41 +101,32 @@ class ForwardModel:
     # ------------------------------------------------------------------ learning
     def update(self, s, a, r, s2, tau=1.0, done=False, weight=1.0) -> int:
         """Add one (weighted) transition; returns its flat index ``sa`` for the planner."""
+        s, a, x, r, tau, weight = self.checked(s, a, r, s2, tau, done, weight)
+        self._reserve()
+        self._n_ent = _sweep.count(self._ent, self._cnt, self._heads, self._stats, self._n_ent, s, a, x, r, tau,
+                                   weight)
+        self.total += weight
+        return s * self.n_actions + a
+
+    def checked(self, s, a, r, s2, tau, done, weight) -> tuple[int, int, int, float, float, float]:
+        """``update``'s arguments validated, with the terminal as ``s2`` of a done transition
+        (the compiled kernels do not bounds-check)."""
         s = check_index(s, self.n_states, "s")
         a = check_index(a, self.n_actions, "a")
-        key = self.terminal if done else check_index(s2, self.n_states, "s2")
+        x = self.terminal if done else check_index(s2, self.n_states, "s2")
+        tau, weight = float(tau), float(weight)
         if not tau > 0 or not weight > 0:
             raise ValueError(f"tau and weight must be > 0, got tau={tau}, weight={weight}")
-        self.n[s, a] += weight
-        self.r_sum[s, a] += weight * r
-        self.tau_sum[s, a] += weight * tau
-        sa = s * self.n_actions + a
-        self._add_count(sa, key, weight)
-        self.total += weight
-        return sa
+        return s, a, x, float(r), tau, weight
 
-    def _add_count(self, sa: int, s2: int, count: float) -> None:
-        e = self._index.get(sa * (self.n_states + 1) + s2)
-        if e is None:
-            e = self._new_entries(1)
-            self._index[sa * (self.n_states + 1) + s2] = e
-            self._ent[e, 0] = sa
-            self._ent[e, 1] = s2
-            self._cnt[e] = count
-            _sweep.link(self._ent, self._heads, self._stats[0].size, e, e + 1)
-        else:
-            self._cnt[e] += count
-
-    def _new_entries(self, k: int) -> int:
-        """Reserve k entries (growing the tables by doubling); returns the first one's id."""
+    def _reserve(self, k: int = 1) -> None:
+        """Room for k more entries (growing the entry table by doubling)."""
         e = self._n_ent
         if e + k > len(self._cnt):
             cap = max(2 * len(self._cnt), e + k)
             ent, cnt = np.zeros((cap, 4), dtype=np.int64), np.zeros(cap)
             ent[:e], cnt[:e] = self._ent[:e], self._cnt[:e]
             self._ent, self._cnt = ent, cnt
-        self._n_ent = e + k
-        return e
 
     # ---------------------------------------------------------------- prediction
     def visits(self, s: int, a: int) -> float:
@@ -142,10 +134,13 @@ class ForwardModel:
 
     def prob(self, s: int, a: int, s2: int, done: bool = False) -> float:
         """Posterior-mean P(s'|s,a); ``done=True`` (or ``s2 == terminal``) asks for the terminal."""
-        x = self.terminal if done else s2
-        e = self._index.get((s * self.n_actions + a) * (self.n_states + 1) + x) if 0 <= x <= self.terminal else None
-        c = 0.0 if e is None else float(self._cnt[e])   # (an s' out of range was never counted)
-        return (c + self._prior_each) / (float(self.n[s, a]) + self.prior)
+        return self.prob_visits(check_index(s, self.n_states, "s"), check_index(a, self.n_actions, "a"),
+                                self.terminal if done else int(s2))[0]   # (an s' out of range was never counted)
+
+    def prob_visits(self, s: int, a: int, x: int) -> tuple[float, float]:
+        """(P(x|s,a), n(s,a)) for checked indices s, a (x = terminal for a done transition) in one compiled
+        call: the gate scores every module on every transition."""
+        return _sweep.prob(self._ent, self._cnt, self._heads, self._stats, self._prior_each, self.prior, s, a, x)
 
     def log_prob(self, s: int, a: int, s2: int, done: bool = False) -> float:
         return math.log(self.prob(s, a, s2, done))
@@ -249,33 +244,12 @@ class ForwardModel:
         self.n += snap["n"]
         self.r_sum += snap["r_sum"]
         self.tau_sum += snap["tau_sum"]
-        self._add_counts(np.asarray(sas, dtype=np.int64), np.asarray(s2s, dtype=np.int64),
-                         np.array(cs, dtype=np.float64))   # a copy: snapshot arrays may be read-only
+        self._add_counts(np.array(sas, dtype=np.int64), np.array(s2s, dtype=np.int64),
+                         np.array(cs, dtype=np.float64))   # copies: snapshot arrays may be read-only
         self.total += float(snap["total"])
         return np.unique(sas)
 
     def _add_counts(self, sas: np.ndarray, s2s: np.ndarray, cs: np.ndarray) -> None:
-        """``_add_count`` for every triplet, in order (vectorised): new (sa, s') pairs become entries
-        in the order they first occur, counts add up in triplet order."""
-        keys = sas * (self.n_states + 1) + s2s
-        eid = np.full(len(keys), -1, dtype=np.int64)
-        n0 = self._n_ent
-        if n0 and len(keys):
-            have = self._ent[:n0, 0] * (self.n_states + 1) + self._ent[:n0, 1]
-            order = np.argsort(have)
-            pos = np.minimum(np.searchsorted(have[order], keys), n0 - 1)
-            hit = have[order][pos] == keys
-            eid[hit] = order[pos[hit]]
-        new = eid < 0
-        fresh, first, inverse = np.unique(keys[new], return_index=True, return_inverse=True)
-        rank = np.argsort(first, kind="stable")            # fresh keys in order of first occurrence
-        ids = np.empty(len(fresh), dtype=np.int64)
-        ids[rank] = np.arange(n0, n0 + len(fresh))
-        eid[new] = ids[inverse.ravel()]
-        self._new_entries(len(fresh))
-        self._ent[ids, 0] = fresh // (self.n_states + 1)
-        self._ent[ids, 1] = fresh % (self.n_states + 1)
-        self._cnt[n0:n0 + len(fresh)] = 0.0
-        _sweep.link(self._ent, self._heads, self._stats[0].size, n0, n0 + len(fresh))
-        _sweep.add_counts(self._cnt, eid, cs)
-        self._index.update(zip(fresh[rank].tolist(), range(n0, n0 + len(fresh))))
+        """Add every triplet's count, in order: new (sa, s') pairs become entries in the order they first occur."""
+        self._reserve(len(sas))
+        self._n_ent = _sweep.add_counts(self._ent, self._cnt, self._heads, self._stats, self._n_ent, sas, s2s, cs)

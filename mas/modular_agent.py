@@ -28,11 +28,18 @@ worker of distributed training plays on tables that lack the latest trials, and 
 "unexplained" transitions is mostly the other workers' recent exploration missing from its copy,
 not a new situation; the learner, replaying every trial in order, assigns modules (a role, not
 part of the snapshot).
+
+Hard selection steps in one compiled call (``mas._agent_kernel``: steps 1-3 for the common case,
+tested bit-identical to the Python step); module assignment stays in Python.  ``compiled = False``
+runs the Python step throughout.
 """
 from __future__ import annotations
 
 import math
 
+import numpy as np
+
+from mas._agent_kernel import PYTHON, TRAINED, observe_hard
 from mas._snapshot import check_index, expect
 from mas.forward_model import Transition
 from mas.matching import match_modules
@@ -72,7 +79,7 @@ class ModularAgent:
         self._log_threshold = math.log(self.spawn_threshold)
         self._min_known = (int(window) + 1) // 2
         self.modules: list[LearningModule] = [self._new_module()]
-        self._window = ReliabilityWindow(window)
+        self._window = ReliabilityWindow(window, self.max_modules)
         self._window.rescore(0, self.modules[0], self.min_visits)
         self.selected, self.allowed, self.learning = 0, None, True
         self.assign_modules = True
@@ -81,6 +88,8 @@ class ModularAgent:
         self.last_prediction_error = math.nan     # 1 - P(s'|s,a) under the module that acted
         self.resp = [1.0]
         self._pending: list[Transition] = []
+        self.compiled = True                      # hard selection's observe as one compiled call
+        self._all_ids: dict[int, np.ndarray] = {}
 
     def _new_module(self) -> LearningModule:
         return LearningModule(self.n_states, self.n_actions, **self.module_kwargs)
@@ -89,6 +98,16 @@ class ModularAgent:
     @property
     def n_modules(self) -> int:
         return len(self.modules)
+
+    @property
+    def allowed(self) -> list[int] | None:
+        """The modules the gate may choose (ascending), or None for all of them."""
+        return self._allowed
+
+    @allowed.setter
+    def allowed(self, ids) -> None:
+        self._allowed = None if ids is None else list(ids)
+        self._allowed_ids = None if ids is None else np.array(self._allowed, dtype=np.int64)
 
     def reliabilities(self) -> list[float]:
         """Per module: geometric-mean predictive likelihood of the window's transitions (0 if empty)."""
@@ -120,15 +139,55 @@ class ModularAgent:
         """Score, select, learn one transition; returns the selected module index.
 
         With ``done`` the transition ends in the absorbing terminal and ``s2`` is ignored (may be None).
+        Hard selection runs as one compiled call (``mas._agent_kernel``) unless ``compiled`` is off.
         """
-        t = Transition(check_index(s, self.n_states, "s"), check_index(a, self.n_actions, "a"),
-                       float(r), -1 if s2 is None else int(s2), float(tau), bool(done))
+        s, a = check_index(s, self.n_states, "s"), check_index(a, self.n_actions, "a")
+        r, tau, done = float(r), float(tau), bool(done)
+        if done:
+            s2 = -1 if s2 is None else int(s2)
+        else:
+            s2 = check_index(s2, self.n_states, "s2")
+        if not tau > 0:
+            raise ValueError(f"tau must be > 0, got {tau}")
+        if self.compiled and self.selection == "hard":
+            return self._observe_compiled(s, a, r, s2, tau, done)
+        t = Transition(s, a, r, s2, tau, done)
         entries = [score_transition(m, t, self.min_visits) for m in self.modules]
         self.last_prediction_error = 1.0 - math.exp(entries[self.selected][0])
         self._window.push(t, entries)
         self._select()
         if self.learning:
             self._learn(t)
+        self.steps += 1
+        return self.selected
+
+    def _observe_compiled(self, s: int, a: int, r: float, s2: int, tau: float, done: bool) -> int:
+        """``observe`` of hard selection in one kernel call; module assignment and table growth in Python."""
+        modules, w = self.modules, self._window
+        first = modules[0]
+        model, planner = first.model, first.planner
+        ids = self._allowed_ids
+        if ids is None:
+            ids = self._all_ids.get(len(modules))
+            if ids is None:
+                ids = self._all_ids[len(modules)] = np.arange(len(modules), dtype=np.int64)
+        selected, self.lock, ll, code, n_ent, result = observe_hard(
+            tuple([m.arrays() for m in modules]), w._t, w._ll, w._known, w._pos, ids, s, a, r, s2,
+            model.terminal if done else s2, tau, done, self.selected, self.lock, self.learning, self._may_spawn(),
+            len(self._pending), self.min_visits, self._log_threshold, self._min_known, planner.gamma, planner.theta,
+            planner.n_backups, model._prior_each, model.prior)
+        self.last_prediction_error = 1.0 - math.exp(ll)
+        if selected != self.selected:
+            self.selected = selected
+            self.resp = [0.0] * len(modules)
+            self.resp[selected] = 1.0
+        if code == TRAINED:
+            module = modules[selected]
+            module.model._n_ent = n_ent
+            module.model.total += 1.0
+            module.planner._finish(result, module.planner.n_backups)
+        elif code == PYTHON:
+            self._learn(Transition(s, a, r, s2, tau, done))   # may assign a new module and select it
         self.steps += 1
         return self.selected
 
@@ -226,6 +285,9 @@ class ModularAgent:
                           for s, a, r, s2, tau, d in snap["pending"]]
         if not len(agent._window.scores()) == len(agent.modules) == len(agent.resp):
             raise ValueError(f"{cls.KIND} snapshot: window, modules and responsibilities disagree in size")
+        # the compiled step plans every module with one setting: its config's
+        if len({m.params() for m in agent.modules} | {LearningModule(1, 1, **agent.module_kwargs).params()}) > 1:
+            raise ValueError(f"{cls.KIND} snapshot: modules planned with settings other than its config's")
         return agent
 
     def merge(self, other_snapshot: dict, match: str = "index") -> None:

@@ -36,8 +36,16 @@ class LearningModule:
 
     def observe(self, transition, weight: float = 1.0) -> int:
         """Learn from ``(s, a, r, s2, tau, done)``; returns the number of sweep backups done."""
-        s, a, r, s2, tau, done = transition
-        return self.planner.update_index(self.model.update(s, a, r, s2, tau, done, weight))
+        return self.planner.learn(*self.model.checked(*transition, weight))
+
+    def arrays(self) -> tuple:
+        """The planner's and the model's arrays and the entry count, as the compiled agent step takes them."""
+        p, m = self.planner, self.model
+        return p._F, p._I, p._heap, m._ent, m._cnt, m._heads, m._stats, m._n_ent
+
+    def params(self) -> tuple[float, float, int, float]:
+        """(gamma, theta, n_backups, prior): the module's planning and prior settings."""
+        return self.planner.gamma, self.planner.theta, self.planner.n_backups, self.model.prior
 
     def act(self, s: int, epsilon: float = 0.0, rng=None) -> int:
         return self.planner.epsilon_greedy(s, epsilon, rng)

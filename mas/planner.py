@@ -40,7 +40,7 @@ from scipy import sparse
 
 from mas import _sweep
 from mas._pickling import pack, unpack
-from mas._snapshot import expect
+from mas._snapshot import check_index, expect
 from mas.forward_model import ForwardModel
 
 
@@ -132,12 +132,17 @@ class Planner:
         return int(self._ctl[0])
 
     def greedy(self, s: int, rng=None) -> int:
-        return greedy_index(self._Q[s].tolist(), rng)
+        """``greedy_index`` of the row Q(s, .) (same result and the same draw from ``rng``), compiled."""
+        A = self.model.n_actions
+        best, ties = _sweep.greedy(self._F, check_index(s, self.model.n_states, "s"), A)
+        if rng is None or ties == 1:
+            return best
+        return _sweep.nth_best(self._F, s, A, int(rng.integers(ties)))
 
     def epsilon_greedy(self, s: int, epsilon: float, rng) -> int:
         if epsilon > 0 and rng.random() < epsilon:
             return int(rng.integers(self.model.n_actions))
-        return greedy_index(self._Q[s].tolist(), rng)
+        return self.greedy(s, rng)
 
     # ---------------------------------------------------- incremental planning
     def update(self, s: int, a: int, max_backups: int | None = None) -> int:
@@ -151,6 +156,16 @@ class Planner:
         limit = self.n_backups if max_backups is None else int(max_backups)
         return self._finish(_sweep.update(self._F, self._I, self._heap, m._ent, m._cnt, m._heads,
                                           m._stats, self.gamma, self.theta, sa, limit), limit)
+
+    def learn(self, s: int, a: int, x: int, r: float, tau: float, weight: float) -> int:
+        """``model.update`` then ``update_index`` in one compiled call (a learning module's per-transition
+        step), for arguments validated by ``model.checked``; returns the sweep backups done."""
+        m = self.model
+        m._reserve()
+        m._n_ent, result = _sweep.learn(self._F, self._I, self._heap, m._ent, m._cnt, m._heads, m._stats,
+                                        self.gamma, self.theta, self.n_backups, m._n_ent, s, a, x, r, tau, weight)
+        m.total += weight
+        return self._finish(result, self.n_backups)
 
     def sweep(self, max_backups: int | None = None) -> int:
         """Propagate queued value changes until ``max_backups`` Q entries were updated (None: converge).

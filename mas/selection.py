@@ -19,7 +19,7 @@ unexplored (s,a)) is not mistaken for a change of the other agents' behaviour.
 from __future__ import annotations
 
 import math
-from collections import deque
+import numpy as np
 
 from mas.forward_model import Transition
 
@@ -27,74 +27,104 @@ from mas.forward_model import Transition
 def score_transition(module, t, min_visits: float) -> tuple[float, bool]:
     """(log P(s'|s,a), knew (s,a)) of transition ``t`` under ``module``'s current model."""
     model = module.model
-    s, a = t[0], t[1]
-    return model.log_prob(s, a, t[3], t[5]), float(model.n[s, a]) >= min_visits
+    p, n = model.prob_visits(t[0], t[1], model.terminal if t[5] else t[3])
+    return math.log(p), n >= min_visits
 
 
 class ReliabilityWindow:
-    """The last ``size`` transitions and, per module, their predictive log-likelihoods."""
+    """The last ``size`` transitions and, per module, their predictive log-likelihoods.
 
-    def __init__(self, size: int):
+    Stored as ring buffers (numpy), oldest first by age from ``start``, so that the compiled
+    observe step (``mas._agent_kernel``) reads and writes the same window as these methods.
+    Sums run oldest to newest, as over a ``deque``.
+    """
+
+    def __init__(self, size: int, modules: int = 1):
         if size < 1:
             raise ValueError(f"window must be >= 1, got {size}")
         self.size = int(size)
-        self.transitions: deque = deque(maxlen=self.size)
-        self._ll: list[deque] = []
-        self._known: list[deque] = []
+        self.n_modules = 0                                   # rows in use (one per module)
+        self._t = np.zeros((self.size, 6))                   # (s, a, r, s2, tau, done) per slot
+        self._ll = np.zeros((max(1, modules), self.size))
+        self._known = np.zeros((max(1, modules), self.size), dtype=np.bool_)
+        self._pos = np.zeros(2, dtype=np.int64)             # next slot to write, number of entries
 
     def __len__(self) -> int:
-        return len(self.transitions)
+        return int(self._pos[1])
+
+    def _ages(self) -> list[int]:
+        """Slots oldest to newest."""
+        nxt, n = int(self._pos[0]), int(self._pos[1])
+        return [(nxt - n + i) % self.size for i in range(n)]
+
+    @property
+    def transitions(self) -> list[Transition]:
+        return [Transition(int(s), int(a), float(r), int(s2), float(tau), bool(done))
+                for s, a, r, s2, tau, done in self._t[self._ages()].tolist()]
 
     def push(self, transition, entries: list[tuple[float, bool]]) -> None:
         """Append one transition with one ``(log_prob, known)`` entry per module."""
-        self.transitions.append(transition)
+        i = int(self._pos[0])
+        s, a, r, s2, tau, done = transition
+        self._t[i] = (s, a, r, s2, tau, done)
         for k, (ll, known) in enumerate(entries):
-            self._ll[k].append(ll)
-            self._known[k].append(known)
+            self._ll[k, i] = ll
+            self._known[k, i] = known
+        self._pos[0] = (i + 1) % self.size
+        self._pos[1] = min(int(self._pos[1]) + 1, self.size)
 
     def rescore(self, k: int, module, min_visits: float) -> None:
-        """(Re)compute module ``k``'s entries on the stored window (``k == n`` adds a module)."""
-        entries = [score_transition(module, t, min_visits) for t in self.transitions]
-        ll = deque((e[0] for e in entries), maxlen=self.size)
-        known = deque((e[1] for e in entries), maxlen=self.size)
-        if k == len(self._ll):
-            self._ll.append(ll)
-            self._known.append(known)
-        else:
-            self._ll[k], self._known[k] = ll, known
+        """(Re)compute module ``k``'s entries on the stored window (``k == n_modules`` adds a module)."""
+        if k == self.n_modules:
+            if k == len(self._ll):
+                self._ll = np.vstack([self._ll, np.zeros((len(self._ll), self.size))])
+                self._known = np.vstack([self._known, np.zeros((len(self._known), self.size), dtype=np.bool_)])
+            self.n_modules += 1
+        for i, t in zip(self._ages(), self.transitions):
+            self._ll[k, i], self._known[k, i] = score_transition(module, t, min_visits)
 
     def scores(self) -> list[float]:
         """Window log-likelihood per module."""
-        return [sum(d) for d in self._ll]
+        ages = self._ages()
+        return [sum(row) for row in self._ll[:self.n_modules, ages].tolist()] if ages else [0.0] * self.n_modules
 
     def reliabilities(self) -> list[float]:
         """Geometric-mean predictive likelihood per transition, exp(score / len), in (0, 1].
 
         0.0 while the window is empty (no evidence yet).
         """
-        n = len(self.transitions)
-        return [math.exp(sum(d) / n) if n else 0.0 for d in self._ll]
+        n = len(self)
+        return [math.exp(score / n) if n else 0.0 for score in self.scores()]
 
     def fit(self, k: int, min_known: int) -> float | None:
         """Mean log-likelihood of module ``k`` over the entries it knew; None if fewer than ``min_known``."""
-        vals = [ll for ll, known in zip(self._ll[k], self._known[k]) if known]
+        ages = self._ages()
+        vals = [ll for ll, known in zip(self._ll[k, ages].tolist(), self._known[k, ages].tolist()) if known]
         return sum(vals) / len(vals) if len(vals) >= max(1, min_known) else None
 
     def clear(self) -> None:
-        self.transitions.clear()
-        for d in self._ll + self._known:
-            d.clear()
+        self._pos[:] = 0
 
     def export(self) -> dict:
+        ages = self._ages()
         return {"transitions": [[t[0], t[1], t[2], t[3], t[4], int(t[5])] for t in self.transitions],
-                "ll": [list(d) for d in self._ll], "known": [[int(b) for b in d] for d in self._known]}
+                "ll": self._ll[:self.n_modules, ages].tolist(),
+                "known": self._known[:self.n_modules, ages].astype(int).tolist()}
 
     def load(self, snap: dict) -> None:
-        self.clear()
-        self.transitions.extend(Transition(int(s), int(a), float(r), int(s2), float(tau), bool(done))
-                                for s, a, r, s2, tau, done in snap["transitions"])
-        self._ll = [deque(map(float, d), maxlen=self.size) for d in snap["ll"]]
-        self._known = [deque(map(bool, d), maxlen=self.size) for d in snap["known"]]
+        rows = [list(map(float, d)) for d in snap["ll"]]
+        known = [list(map(bool, d)) for d in snap["known"]]
+        n = len(snap["transitions"])
+        if n > self.size or any(len(d) != n for d in rows + known) or len(rows) != len(known):
+            raise ValueError(f"window snapshot: {n} transitions (size {self.size}) and per-module entries disagree")
+        self.__init__(self.size, max(1, len(rows)))
+        self.n_modules = len(rows)
+        for i, t in enumerate(snap["transitions"]):
+            self._t[i] = [float(v) for v in t]
+        if n:
+            self._ll[:len(rows), :n] = rows
+            self._known[:len(rows), :n] = known
+        self._pos[:] = (n % self.size, n)
 
 
 def choose(scores: list[float], allowed: list[int], current: int, mode: str,

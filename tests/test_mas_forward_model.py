@@ -97,13 +97,15 @@ def test_entry_table_grows_and_keeps_first_count_order():
                                                                for x in sorted(want[k])]
 
 
-def test_vectorised_merge_equals_adding_the_counts_one_by_one():
+def test_merge_equals_adding_the_counts_one_by_one():
     rng = np.random.default_rng(1)
-    base, one_by_one = ForwardModel(8, 2), ForwardModel(8, 2)
+    base = ForwardModel(8, 2)
+    want: dict[int, dict[int, float]] = {}   # plain-Python reference: sa -> {s2: count}, first-count order
     for _ in range(60):
         t = (int(rng.integers(8)), int(rng.integers(2)), 1.0, int(rng.integers(8)), 1.0, bool(rng.random() < 0.1))
-        base.update(*t)
-        one_by_one.update(*t)
+        sa = base.update(*t)
+        x = 8 if t[5] else t[3]
+        want.setdefault(sa, {})[x] = want.get(sa, {}).get(x, 0.0) + 1.0
     other = ForwardModel(8, 2)
     for _ in range(80):
         other.update(int(rng.integers(8)), int(rng.integers(2)), 0.5, int(rng.integers(8)), 2.0)
@@ -113,19 +115,20 @@ def test_vectorised_merge_equals_adding_the_counts_one_by_one():
     snap = dict(snap, next_sa=np.append(snap["next_sa"][perm], snap["next_sa"][perm[0]]),
                 next_s2=np.append(snap["next_s2"][perm], snap["next_s2"][perm[0]]),
                 next_count=np.append(snap["next_count"][perm], 0.125))
+    n_before = base.n.copy()
     changed = base.merge(snap)
-    one_by_one.n += snap["n"]
-    one_by_one.r_sum += snap["r_sum"]
-    one_by_one.tau_sum += snap["tau_sum"]
     for sa, s2, c in zip(snap["next_sa"].tolist(), snap["next_s2"].tolist(), snap["next_count"].tolist()):
-        one_by_one._add_count(sa, s2, c)
+        row = want.setdefault(sa, {})
+        row[s2] = row.get(s2, 0.0) + c
     np.testing.assert_array_equal(changed, np.unique(snap["next_sa"]))
+    np.testing.assert_array_equal(base.n, n_before + snap["n"])
     for sa in range(16):
-        assert list(base.successors(sa).items()) == list(one_by_one.successors(sa).items())
+        assert list(base.successors(sa).items()) == list(want.get(sa, {}).items())
     for x in range(9):
-        assert base.predecessors(x) == one_by_one.predecessors(x)
-    assert base.prob(*divmod(int(snap["next_sa"][perm[0]]), 2), int(snap["next_s2"][perm[0]])) == \
-        one_by_one.prob(*divmod(int(snap["next_sa"][perm[0]]), 2), int(snap["next_s2"][perm[0]]))
+        assert base.predecessors(x) == {sa for sa, row in want.items() if x in row}
+    s, a = divmod(int(snap["next_sa"][perm[0]]), 2)
+    x = int(snap["next_s2"][perm[0]])
+    assert base.prob(s, a, x) == (want[s * 2 + a][x] + 1.0 / 9) / (float(base.n[s, a]) + 1.0)
     fresh = ForwardModel.from_snapshot(base.export())
     for a, b in zip(fresh.triplets(), base.triplets()):
         np.testing.assert_array_equal(a, b)

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from mas import ModularAgent
+from mas import ModularAgent, Transition
 from mas.selection import ReliabilityWindow, choose
 from mas.synthetic import TabularMDP
 
@@ -187,10 +187,70 @@ def test_window_fit_uses_known_entries_only():
     w = ReliabilityWindow(4)
     w.rescore(0, None, 2.0)                                   # empty window: no module data needed
     for ll, known in [(-10.0, False), (-1.0, True), (-3.0, True), (-20.0, False)]:
-        w.push(("t",), [(ll, known)])
+        w.push(Transition(0, 0, 0.0, 1), [(ll, known)])
     assert w.fit(0, 2) == pytest.approx(-2.0)
     assert w.fit(0, 3) is None                                # too few known entries for a verdict
     assert w.scores() == [pytest.approx(-34.0)]
     assert w.reliabilities() == [pytest.approx(math.exp(-34.0 / 4))]
-    w.push(("t",), [(-5.0, True)])                            # the oldest entry drops out
+    w.push(Transition(0, 0, 0.0, 1), [(-5.0, True)])                            # the oldest entry drops out
     assert len(w) == 4 and w.fit(0, 3) == pytest.approx(-3.0)
+
+
+def _state(agent):
+    """Everything observe touches, bit for bit (tables, window, gate state)."""
+    out = [agent.selected, agent.lock, agent.streak, agent.steps, list(agent.spawn_steps), list(agent.resp),
+           [tuple(t) for t in agent._pending], agent.n_modules, repr(agent.last_prediction_error)]
+    w = agent._window
+    out += [w.transitions, w.scores(), w.export()["known"]]
+    for m in agent.modules:
+        model, planner = m.model, m.planner
+        out += [model.total, model._n_ent, model._stats.tobytes(), model._heads.tobytes(),
+                model._ent[:model._n_ent].tobytes(), model._cnt[:model._n_ent].tobytes(), planner._F.tobytes(),
+                planner._I.tobytes(), planner._heap[:planner.pending()].tobytes(), planner.backups]
+    return out
+
+
+@pytest.mark.parametrize("done_p", [0.0, 0.05])
+def test_compiled_observe_equals_the_python_step(done_p):
+    """Hard selection's one-call step (mas._agent_kernel) against the Python step, through module
+    assignment, held transitions, the spawn lock, entry-table growth, tied window scores (states no module
+    has seen, learning off), a restriction and frozen learning: every table, the window and the gate
+    state agree bit for bit after every transition."""
+    rng = np.random.default_rng(3)
+    left = TabularMDP.ring(S, A, direction=+1, noise=0.3, p_done=done_p)
+    right = TabularMDP.ring(S, A, direction=-1, noise=0.3, p_done=done_p)
+    unseen = [t._replace(s=t.s + S, s2=t.s2 + S) for t in left.transitions(100, rng)]
+    data = (left.transitions(700, rng) + right.transitions(500, rng) + unseen + left.transitions(200, rng)
+            + right.transitions(200, rng))
+    events = {1200: ("learning", False), 1300: ("learning", True), 1500: ("restrict", [0]),
+              1600: ("learning", False)}
+    fast, slow = (ModularAgent(2 * S, A, max_modules=3, min_experience=100, window=WINDOW, patience=PATIENCE,
+                               gamma=0.9) for _ in range(2))
+    slow.compiled = False
+    ties = 0
+    for k, t in enumerate(data):
+        t = t._replace(r=float(rng.normal()), tau=float(rng.uniform(0.01, 2.0)))
+        what, arg = events.get(k, (None, None))
+        for agent in (fast, slow):
+            if what == "learning":
+                agent.learning = arg
+            elif what == "restrict":
+                agent.restrict(arg)
+        assert fast.observe(*t) == slow.observe(*t)
+        assert _state(fast) == _state(slow), f"transition {k}"
+        ties += len(set(fast.scores())) < fast.n_modules
+    assert fast.n_modules >= 2 and len(fast.spawn_steps) >= 1 and fast.selected == 0
+    assert ties > 50                                    # the tie rule (keep the current module) was exercised
+
+
+def test_bad_transitions_raise_and_change_nothing():
+    agent = make_agent()
+    feed(agent, LEFT, 50, np.random.default_rng(0))
+    before = _state(agent)
+    for bad, err in [((S, 0, 0.0, 1), "s="), ((0, A, 0.0, 1), "a="), ((0, 0, 0.0, S), "s2="),
+                     ((0, 0, 0.0, 1, 0.0), "tau")]:
+        with pytest.raises((IndexError, ValueError), match=err):
+            agent.observe(*bad)
+    assert _state(agent) == before
+    agent.observe(0, 0, 0.0, None, 1.0, True)           # a terminal transition needs no s2
+    assert _state(agent)[3] == before[3] + 1

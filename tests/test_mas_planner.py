@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from mas import ForwardModel, LearningModule, Planner
+from mas.planner import greedy_index
 from mas.synthetic import TabularMDP
 
 GAMMA = 0.9
@@ -131,6 +132,21 @@ def test_greedy_tie_breaking_and_epsilon():
     assert all(p.epsilon_greedy(1, 0.0, rng) == best for _ in range(100))
     explore = np.bincount([p.epsilon_greedy(1, 1.0, rng) for _ in range(2000)], minlength=2)
     assert explore.min() > 900
+
+
+def test_compiled_greedy_is_greedy_index_with_the_same_draws():
+    """Planner.greedy (one compiled scan) picks what greedy_index picks on the row, with the same draw."""
+    planner = Planner(ForwardModel(50, 6), gamma=GAMMA)
+    rng = np.random.default_rng(4)
+    planner._Q[...] = rng.integers(-2, 2, size=(50, 6)) * 0.5   # many ties, including -0.0 == 0.0
+    planner._Q[3] = [-0.0, 0.0, -1.0, 0.0, -0.0, -1.0]
+    a, b = np.random.default_rng(5), np.random.default_rng(5)
+    for s in list(range(50)) * 4:
+        assert planner.greedy(s, a) == greedy_index(planner.q_values(s), b)
+        assert planner.greedy(s) == greedy_index(planner.q_values(s))
+    assert a.bit_generator.state == b.bit_generator.state
+    with pytest.raises(IndexError, match="s=50"):
+        planner.greedy(50)
 
 
 def test_invalid_hyperparameters():
