@@ -39,7 +39,7 @@ import math
 
 import numpy as np
 
-from mas._agent_kernel import PYTHON, TRAINED, observe_hard
+from mas._agent_kernel import PYTHON, TRAINED, first_bad_row, observe_one, observe_seq
 from mas._snapshot import check_index, expect
 from mas.forward_model import Transition
 from mas.matching import match_modules
@@ -90,6 +90,13 @@ class ModularAgent:
         self._pending: list[Transition] = []
         self.compiled = True                      # hard selection's observe as one compiled call
         self._all_ids: dict[int, np.ndarray] = {}
+        first = self.modules[0]
+        gamma, theta, n_backups, prior = first.params()
+        self._consts = np.array([self.min_visits, self._log_threshold, self._min_known, gamma, theta, n_backups,
+                                 first.model._prior_each, prior, self.min_experience])
+        self._n_ents = np.zeros(self.max_modules, dtype=np.int64)   # scratch of the compiled step
+        self._totals = np.zeros(self.max_modules)
+        self._backups = np.zeros(self.max_modules, dtype=np.int64)
 
     def _new_module(self) -> LearningModule:
         return LearningModule(self.n_states, self.n_actions, **self.module_kwargs)
@@ -161,35 +168,90 @@ class ModularAgent:
         self.steps += 1
         return self.selected
 
+    def _allowed_or_all(self) -> np.ndarray:
+        if self._allowed_ids is not None:
+            return self._allowed_ids
+        ids = self._all_ids.get(len(self.modules))
+        if ids is None:
+            ids = self._all_ids[len(self.modules)] = np.arange(len(self.modules), dtype=np.int64)
+        return ids
+
     def _observe_compiled(self, s: int, a: int, r: float, s2: int, tau: float, done: bool) -> int:
         """``observe`` of hard selection in one kernel call; module assignment and table growth in Python."""
-        modules, w = self.modules, self._window
-        first = modules[0]
-        model, planner = first.model, first.planner
-        ids = self._allowed_ids
-        if ids is None:
-            ids = self._all_ids.get(len(modules))
-            if ids is None:
-                ids = self._all_ids[len(modules)] = np.arange(len(modules), dtype=np.int64)
-        selected, self.lock, ll, code, n_ent, result = observe_hard(
-            tuple([m.arrays() for m in modules]), w._t, w._ll, w._known, w._pos, ids, s, a, r, s2,
-            model.terminal if done else s2, tau, done, self.selected, self.lock, self.learning, self._may_spawn(),
-            len(self._pending), self.min_visits, self._log_threshold, self._min_known, planner.gamma, planner.theta,
-            planner.n_backups, model._prior_each, model.prior)
+        modules, w, n_ents = self.modules, self._window, self._n_ents
+        for k, m in enumerate(modules):
+            n_ents[k] = m.model._n_ent
+        selected, self.lock, ll, code, k, result = observe_one(
+            tuple([m.arrays() for m in modules]), n_ents, w._t, w._ll, w._known, w._pos, self._allowed_or_all(),
+            s, a, r, s2, self.n_states if done else s2, tau, done, self.selected, self.lock, self.learning,
+            self._may_spawn(), len(self._pending), self._consts)
         self.last_prediction_error = 1.0 - math.exp(ll)
-        if selected != self.selected:
-            self.selected = selected
-            self.resp = [0.0] * len(modules)
-            self.resp[selected] = 1.0
+        self._set_selected(selected)
         if code == TRAINED:
-            module = modules[selected]
-            module.model._n_ent = n_ent
+            module = modules[k]
+            module.model._n_ent = int(n_ents[k])
             module.model.total += 1.0
             module.planner._finish(result, module.planner.n_backups)
         elif code == PYTHON:
             self._learn(Transition(s, a, r, s2, tau, done))   # may assign a new module and select it
         self.steps += 1
         return self.selected
+
+    def _set_selected(self, selected: int) -> None:
+        if selected != self.selected:
+            self.selected = selected
+            self.resp = [0.0] * len(self.modules)
+            self.resp[selected] = 1.0
+
+    def observe_many(self, transitions) -> None:
+        """``observe`` each transition in order, with the same result; hard selection runs the sequence in
+        compiled calls (a learner replaying an episode).  ``transitions``: rows (s, a, r, s2, tau, done),
+        s2 None (or -1) for a terminal one; all are checked before any is learned."""
+        rows = self._checked_rows(transitions)
+        if not (self.compiled and self.selection == "hard"):
+            for s, a, r, s2, tau, done in rows.tolist():
+                self.observe(int(s), int(a), r, int(s2), tau, bool(done))
+            return
+        w, i, n = self._window, 0, len(rows)
+        while i < n:
+            modules = self.modules
+            K = len(modules)
+            n_ents, totals, backups = self._n_ents[:K], self._totals[:K], self._backups[:K]
+            for k, m in enumerate(modules):
+                n_ents[k], totals[k] = m.model._n_ent, m.model.total
+            backups[:] = 0
+            spawn_open = self.assign_modules and K < self.max_modules and self.allowed is None
+            j, selected, self.lock, ll, code, k, result = observe_seq(
+                tuple([m.arrays() for m in modules]), n_ents, totals, backups, w._t, w._ll, w._known, w._pos,
+                self._allowed_or_all(), rows, i, self.selected, self.lock, self.learning, spawn_open,
+                len(self._pending), self._consts)
+            for m, ne, tot, bk in zip(modules, n_ents.tolist(), totals.tolist(), backups.tolist()):
+                m.model._n_ent, m.model.total = ne, tot
+                m.planner.backups += bk
+            self.steps += j - i
+            self.last_prediction_error = 1.0 - math.exp(ll)
+            self._set_selected(selected)
+            if j < n:                     # row j was scored and the module selected; Python finishes it
+                if code == PYTHON:
+                    s, a, r, s2, tau, done = rows[j].tolist()
+                    self._learn(Transition(int(s), int(a), r, int(s2), tau, bool(done)))
+                else:
+                    modules[k].planner._finish(result, modules[k].planner.n_backups)
+                self.steps += 1
+            i = j + 1
+
+    def _checked_rows(self, transitions) -> np.ndarray:
+        if isinstance(transitions, np.ndarray):
+            rows = np.ascontiguousarray(transitions, dtype=np.float64)   # read only: no copy if it is one
+        else:
+            rows = np.array([(s, a, r, -1 if s2 is None else s2, tau, done) for s, a, r, s2, tau, done in transitions],
+                            dtype=np.float64)
+        rows = rows.reshape(-1, 6)
+        j = first_bad_row(rows, self.n_states, self.n_actions)
+        if j >= 0:
+            raise ValueError(f"transition {j} {rows[j].tolist()}: needs 0 <= s < {self.n_states}, 0 <= a < "
+                             f"{self.n_actions}, 0 <= s2 < {self.n_states} unless done, tau > 0 (integer indices)")
+        return rows
 
     def _candidates(self) -> list[int]:
         return self.allowed if self.allowed is not None else list(range(len(self.modules)))
@@ -285,6 +347,8 @@ class ModularAgent:
                           for s, a, r, s2, tau, d in snap["pending"]]
         if not len(agent._window.scores()) == len(agent.modules) == len(agent.resp):
             raise ValueError(f"{cls.KIND} snapshot: window, modules and responsibilities disagree in size")
+        if len(agent.modules) > agent.max_modules:
+            raise ValueError(f"{cls.KIND} snapshot has {len(agent.modules)} modules, more than max_modules")
         # the compiled step plans every module with one setting: its config's
         if len({m.params() for m in agent.modules} | {LearningModule(1, 1, **agent.module_kwargs).params()}) > 1:
             raise ValueError(f"{cls.KIND} snapshot: modules planned with settings other than its config's")

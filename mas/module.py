@@ -39,9 +39,9 @@ class LearningModule:
         return self.planner.learn(*self.model.checked(*transition, weight))
 
     def arrays(self) -> tuple:
-        """The planner's and the model's arrays and the entry count, as the compiled agent step takes them."""
+        """The planner's and the model's arrays, as the compiled agent step takes them."""
         p, m = self.planner, self.model
-        return p._F, p._I, p._heap, m._ent, m._cnt, m._heads, m._stats, m._n_ent
+        return p._F, p._I, p._heap, m._ent, m._cnt, m._heads, m._stats
 
     def params(self) -> tuple[float, float, int, float]:
         """(gamma, theta, n_backups, prior): the module's planning and prior settings."""

@@ -147,8 +147,8 @@ def test_published_master_loads_as_an_exact_private_copy():
         assert same(master.export(), before)                   # the worker learned on its own copy
         assert not same(worker.team.team.export(), before)
         again = other.run_batch([3, 4, 5], 1, blob)
-        played = [[({k: v for k, v in rec.items() if k != "wall_s"}, exp) for _, rec, exp in o["results"]]
-                  for o in (out, again)]
+        played = [[({k: v for k, v in rec.items() if k != "wall_s"}, {name: rows.tolist() for name, rows in exp.items()})
+                   for _, rec, exp in o["results"]] for o in (out, again)]
         assert played[0] == played[1]
     finally:
         worker.close()

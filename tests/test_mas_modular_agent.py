@@ -210,37 +210,84 @@ def _state(agent):
     return out
 
 
-@pytest.mark.parametrize("done_p", [0.0, 0.05])
-def test_compiled_observe_equals_the_python_step(done_p):
-    """Hard selection's one-call step (mas._agent_kernel) against the Python step, through module
-    assignment, held transitions, the spawn lock, entry-table growth, tied window scores (states no module
-    has seen, learning off), a restriction and frozen learning: every table, the window and the gate
-    state agree bit for bit after every transition."""
-    rng = np.random.default_rng(3)
+def _compiled_vs_python_data(done_p, rng):
+    """Transitions through module assignment, held transitions, the spawn lock, entry-table growth, tied
+    window scores (states no module has seen, learning off), a restriction and frozen learning."""
     left = TabularMDP.ring(S, A, direction=+1, noise=0.3, p_done=done_p)
     right = TabularMDP.ring(S, A, direction=-1, noise=0.3, p_done=done_p)
     unseen = [t._replace(s=t.s + S, s2=t.s2 + S) for t in left.transitions(100, rng)]
     data = (left.transitions(700, rng) + right.transitions(500, rng) + unseen + left.transitions(200, rng)
             + right.transitions(200, rng))
+    data = [t._replace(r=float(rng.normal()), tau=float(rng.uniform(0.01, 2.0))) for t in data]
     events = {1200: ("learning", False), 1300: ("learning", True), 1500: ("restrict", [0]),
               1600: ("learning", False)}
-    fast, slow = (ModularAgent(2 * S, A, max_modules=3, min_experience=100, window=WINDOW, patience=PATIENCE,
-                               gamma=0.9) for _ in range(2))
-    slow.compiled = False
+    return data, events
+
+
+def _pair(n=2):
+    agents = [ModularAgent(2 * S, A, max_modules=3, min_experience=100, window=WINDOW, patience=PATIENCE,
+                           gamma=0.9) for _ in range(n)]
+    agents[-1].compiled = False
+    return agents
+
+
+def _apply(agents, event):
+    what, arg = event
+    for agent in agents:
+        if what == "learning":
+            agent.learning = arg
+        elif what == "restrict":
+            agent.restrict(arg)
+
+
+@pytest.mark.parametrize("done_p", [0.0, 0.05])
+def test_compiled_observe_equals_the_python_step(done_p):
+    """Hard selection's one-call step (mas._agent_kernel) against the Python step: every table, the
+    window and the gate state agree bit for bit after every transition."""
+    rng = np.random.default_rng(3)
+    data, events = _compiled_vs_python_data(done_p, rng)
+    fast, slow = _pair()
     ties = 0
     for k, t in enumerate(data):
-        t = t._replace(r=float(rng.normal()), tau=float(rng.uniform(0.01, 2.0)))
-        what, arg = events.get(k, (None, None))
-        for agent in (fast, slow):
-            if what == "learning":
-                agent.learning = arg
-            elif what == "restrict":
-                agent.restrict(arg)
+        if k in events:
+            _apply((fast, slow), events[k])
         assert fast.observe(*t) == slow.observe(*t)
         assert _state(fast) == _state(slow), f"transition {k}"
         ties += len(set(fast.scores())) < fast.n_modules
     assert fast.n_modules >= 2 and len(fast.spawn_steps) >= 1 and fast.selected == 0
     assert ties > 50                                    # the tie rule (keep the current module) was exercised
+
+
+@pytest.mark.parametrize("done_p", [0.0, 0.05])
+def test_observe_many_equals_observing_one_by_one(done_p):
+    """observe_many (whole sequences in compiled calls, back to Python for assignment and growth) against
+    the Python step, in chunks of random length ("episodes"), events between chunks."""
+    rng = np.random.default_rng(4)
+    data, events = _compiled_vs_python_data(done_p, rng)
+    fast, slow = _pair()
+    cuts = sorted(set(rng.integers(1, len(data), size=120).tolist()) | set(events) | {len(data)})
+    start = 0
+    for stop in cuts:
+        if start in events:
+            _apply((fast, slow), events[start])
+        chunk = [(s, a, r, None if done else s2, tau, done) for s, a, r, s2, tau, done in data[start:stop]]
+        fast.observe_many(chunk)
+        for t in chunk:
+            slow.observe(*t)
+        assert _state(fast) == _state(slow), f"transitions {start}..{stop}"
+        start = stop
+    assert fast.n_modules >= 2
+    ok = (0, 0, 0.0, 1, 1.0, False)
+    for bad in [(0, 0, 0.0, 2 * S, 1.0, False), (0, 0, 0.0, None, 1.0, False), (2 * S, 0, 0.0, 1, 1.0, False),
+                (0.5, 0, 0.0, 1, 1.0, False), (0, A, 0.0, 1, 1.0, False), (0, 0, 0.0, 1, 0.0, False),
+                (0, 0, 0.0, 1, float("nan"), True)]:
+        with pytest.raises(ValueError, match="transition 1 "):
+            fast.observe_many([ok, bad])
+        assert _state(fast) == _state(slow)             # a bad row anywhere: nothing learned
+    fast.observe_many(np.array([ok, (0, 0, 0.0, -1, 1.0, True)], dtype=float))   # rows as an array
+    for t in [ok, (0, 0, 0.0, None, 1.0, True)]:
+        slow.observe(*t)
+    assert _state(fast) == _state(slow)
 
 
 def test_bad_transitions_raise_and_change_nothing():

@@ -56,7 +56,8 @@ import numpy as np
 from trainers.tabular import TabularTeam, episode_seed
 
 Transition = tuple  # (s: int, a: int, r: float, s2: int | None, tau: float, done: bool)
-TrialResult = tuple  # (trial: int, record: dict, experience: the program's; modular: {agent: [Transition, ...]})
+TrialResult = tuple  # (trial: int, record: dict, experience: the program's; modular: {agent: rows (s, a, r, s2, tau,
+#                       done) as a float array, s2 = -1 for a terminal row: ModularAgent.observe_many's input})
 
 RNG_STREAM = 0xD157  # per-trial action streams of distributed runs: SeedSequence((seed, 0x7AB, RNG_STREAM, k))
 
@@ -180,26 +181,26 @@ class RecordingTeam:
         start = time.perf_counter()
         stats = self.team.play_episode(env, episode_seed(self.config.seed, trial), options={"trial": trial})
         rec = {**record_fields(trial, stats), "wall_s": time.perf_counter() - start}
-        return trial, rec, {name: list(entries) for name, entries in self.log.items()}
+        return trial, rec, {name: np.array(entries, dtype=np.float64).reshape(-1, 6)
+                            for name, entries in self.log.items()}
 
 
 def _recorder(agent, log: list):
     observe = type(agent).observe
 
     def recording_observe(s, a, r, s2, tau: float = 1.0, done: bool = False) -> int:
-        log.append((int(s), int(a), float(r), None if s2 is None else int(s2), float(tau), bool(done)))
+        log.append((s, a, r, -1 if s2 is None else s2, tau, done))
         return observe(agent, s, a, r, s2, tau, done)
 
     return recording_observe
 
 
-def apply_trial(team: TabularTeam, transitions: dict[str, list[Transition]]) -> None:
+def apply_trial(team: TabularTeam, transitions: dict[str, np.ndarray]) -> None:
     """Learn one trial's experience into ``team`` (the master) as ``play_episode`` would have."""
     for name, agent in team.agents.items():
         cfg = team.configs[name]
         agent.new_episode(clear_window=cfg.clear_window_each_episode)
-        for t in transitions.get(name, ()):
-            agent.observe(*t)
+        agent.observe_many(transitions.get(name, ()))   # as observing each in turn, in compiled calls
         if agent.learning:
             agent.replan(cfg.episode_backups)
 
