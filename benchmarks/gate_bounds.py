@@ -1,0 +1,695 @@
+"""What success rate can ANY gate over the five behaviours reach in the 5-on-4 game (issue 4)?
+
+Plays hand-written gate policies that see only what the learned gate sees (the 9 behaviour values V,
+raw or binarized with the configured thresholds), on the evaluation seeds of ``mas eval``
+(``eval_episode_seed(config.seed, k)``), through ``trainers.experiments.gate.play`` itself (a
+duck-typed team whose "gate" is the policy), and reports success / failure / draw and passes per
+episode. Also:
+
+* ``--policy oracle1[:CONT]``: one-step-lookahead oracle. At each decision of an episode, each of the
+  five behaviours is tried from the identical simulator state, followed by the fixed continuation
+  policy CONT (default ``shoot``); if one of them scores, the episode counts as a success. The
+  identical state is obtained by *replay*: reset with the same seed and replay the same action
+  prefix (the env is bit-for-bit reproducible per seed and action sequence; ``--check-replay``
+  verifies it). This oracle also knows the future shot-noise draws, so it is an upper bound on
+  one-step-lookahead gates that follow CONT afterwards.
+* ``--policy oracle2[:CONT]``: the same over all 25 two-decision sequences at each decision.
+* ``--policy fairN[:CONT]``: the same without knowing the shot noise: per episode, the best of all
+  5**N first-N-decision sequences (then CONT) by its success rate over ``--noise-samples`` shot-noise
+  draws (the env's generator reseeded after the reset; see ``rollout``); averaged over episodes.
+* ``--policy jitterN[:CONT]``: the fairN bound when the start scene is known only to ``--sigma``
+  (every robot and the ball moved by N(0, sigma^2) m per axis, headings by N(0, sigma^2) rad; replayed
+  through the env's ``scene`` reset option with the seeded reset's shot-noise stream): tells whether
+  the oracle's successes are structure a gate could see, or chaos.
+* ``--collect NPZ`` / ``--analyze NPZ``: every two-decision sequence (then dribble-shoot) of each
+  episode, and the best gate *tables over the binarized 9 values* on them (fit and held-out), plus
+  held-out kNN on the raw 9 values and on the modules' 39 continuous input features.
+* ``--mismatch``: the gate's reconstructed V_receive vs the receive module on the receiver's own view.
+* ``--diagnostics``: per-decision discrimination of the values (pass reception by the intended
+  receiver vs the V_pass bit; dribble-shoot scoring vs the V_shoot bit), from random play and from
+  always-dribble-shoot play.
+
+The behaviour modules come from the pretrain cache under the checkout (``runs/cache``; pretrained there
+first if missing, which takes minutes). Run (or ``mas bench gate_bounds ...``):
+    python benchmarks/gate_bounds.py --trials 500 --policy all
+    python benchmarks/gate_bounds.py --trials 500 --policy oracle1
+    python benchmarks/gate_bounds.py --trials 2000 --collect /tmp/tree.npz --analyze /tmp/tree.npz
+    python benchmarks/gate_bounds.py --trials 500 --diagnostics
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import sys
+import time
+from collections import Counter
+
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from trainers.config import load_config  # noqa: E402
+from trainers.evaluate import eval_episode_seed  # noqa: E402
+from trainers.games import make_env  # noqa: E402
+from trainers.tabular import episode_seed  # noqa: E402
+from trainers.experiments import gate as G  # noqa: E402
+
+SHOOT = G.SHOOT
+
+
+# ------------------------------------------------------------------------------ policies
+# A policy is f(v) -> action, v = the 9 raw values [Vp1..Vp4, Vs, Vr1..Vr4]; bits are derived with the
+# configured thresholds (TH, set in main).
+TH = {"pass": 0.7, "shot": 0.2, "recv": 0.1}
+
+
+def bits(v):
+    return ([int(x >= TH["pass"]) for x in v[:4]], int(v[4] >= TH["shot"]), [int(x >= TH["recv"]) for x in v[5:9]])
+
+
+def p_shoot(v):
+    return SHOOT
+
+
+def p_best_pass(v):
+    return int(np.argmax(v[:4]))
+
+
+def p_best_recv(v):
+    return int(np.argmax(v[5:9]))
+
+
+def make_c(t):  # shoot if V_shoot >= t else pass to argmax V_pass * V_receive
+    def f(v):
+        if v[4] >= t:
+            return SHOOT
+        return int(np.argmax([v[i] * v[5 + i] for i in range(4)]))
+    return f
+
+
+def make_value_cmp(k):  # argmax over [k·V_receive_i (pass i), V_shoot]: compare the chained values
+    def f(v):
+        cand = [k * v[5 + i] for i in range(4)] + [v[4]]
+        return int(np.argmax(cand))
+    return f
+
+
+def make_value_cmp2(k):  # argmax over [k·V_pass_i·V_receive_i, V_shoot]
+    def f(v):
+        cand = [k * v[i] * v[5 + i] for i in range(4)] + [v[4]]
+        return int(np.argmax(cand))
+    return f
+
+
+def p_bits_shoot_first(v):
+    """Binarized: shoot if the shot bit; else the first receiver with pass & receive bits, else the
+    first with the pass bit; else shoot."""
+    bp, bs, br = bits(v)
+    if bs:
+        return SHOOT
+    for i in range(4):
+        if bp[i] and br[i]:
+            return i
+    for i in range(4):
+        if bp[i]:
+            return i
+    return SHOOT
+
+
+def p_bits_pass_first(v):
+    """Binarized: pass to the first receiver with pass & receive bits; else shoot."""
+    bp, bs, br = bits(v)
+    for i in range(4):
+        if bp[i] and br[i]:
+            return i
+    return SHOOT
+
+
+def p_bits_recv_shoot(v):
+    """Binarized: shoot if shot bit; else pass to the first receiver with the receive bit (pass bit
+    preferred); else shoot."""
+    bp, bs, br = bits(v)
+    if bs:
+        return SHOOT
+    for i in range(4):
+        if br[i] and bp[i]:
+            return i
+    for i in range(4):
+        if br[i]:
+            return i
+    return SHOOT
+
+
+def policies() -> dict:
+    P = {"a_shoot": p_shoot, "b_best_pass": p_best_pass, "b2_best_recv": p_best_recv}
+    for t in (0.1, 0.15, 0.2, 0.3, 0.4):
+        P[f"c_t{t}"] = make_c(t)
+    for name in ("bits_shoot_first", "bits_pass_first", "bits_recv_shoot"):
+        P[f"d_{name}"] = globals()[f"p_{name}"]
+    for k in (0.5, 0.75, 1.0, 1.5, 2.0, 4.0):
+        P[f"e_argmax_k{k}Vr_vs_Vs"] = make_value_cmp(k)
+        P[f"e_argmax_k{k}VpVr_vs_Vs"] = make_value_cmp2(k)
+    return P
+
+
+# ------------------------------------------------------------------------------ playing
+class _Actor:
+    """Stands in for a ``Gate``: ``act(s, ...)`` returns the policy's action for the state
+    ``s`` = the raw value vector (what ``_PolicyTeam.state`` returns)."""
+
+    def __init__(self, policy, rng):
+        self.policy, self.rng = policy, rng
+
+    def act(self, s, epsilon=0.0, rng=None):
+        if self.policy is None:  # uniform random
+            return int(self.rng.integers(5))
+        return int(self.policy(s))
+
+
+class _PolicyTeam:
+    """Duck-typed ``GateTeam`` for ``gate.play``: ``state`` gives the 9 raw values, the gate is the policy."""
+
+    def __init__(self, team: G.GateTeam, policy, rng=None):
+        self.behaviours, self.algo = team.behaviours, team.algo
+        self.gates = {a: _Actor(policy, rng) for a in team.agents}
+
+    def state(self, obs):
+        return self.behaviours.values(obs, True)
+
+
+def eval_policy(env, team, policy, trials, seed, seeds="eval"):
+    """Success/failure/draw and passes of ``policy`` through ``gate.play`` on the eval seeds."""
+    out = Counter()
+    passes = steps = 0
+    acts = Counter()
+    for k in range(trials):
+        rng = np.random.default_rng((seed, k, G.GATE_STREAM, 1))
+        es = eval_episode_seed(seed, k) if seeds == "eval" else episode_seed(seed, k)
+        rec = G.play(env, _PolicyTeam(team, policy, rng), es, rng, 0.0, learn=False)
+        out[rec["outcome"]] += 1
+        passes += rec["passes"]
+        steps += rec["steps"]
+        acts.update({a: c for a, c in rec["actions"].items()})
+    n = trials
+    return {"success": out["success"] / n, "failure": out["failure"] / n, "draw": out["draw"] / n,
+            "passes/ep": passes / n, "decisions/ep": steps / n,
+            "shoot_share": acts["dribble_shoot"] / max(1, sum(acts.values()))}
+
+
+def rollout(env, team, seed, prefix, cont, trace=False, noise_seed=None):
+    """Reset with env seed ``seed``, play the actions ``prefix``, then ``cont`` (policy on raw values)
+    to the end. Returns (outcome, n_decisions, trace of (values, action) if asked, final world state).
+    ``noise_seed``: after the reset (the scene is drawn by then) the env's generator, whose only later
+    use is the shots' aim errors (sensor noise is off), is replaced by ``default_rng(noise_seed)``:
+    the same scene with other shot-noise draws."""
+    obs, infos = env.reset(seed=seed)
+    if noise_seed is not None:
+        env._np_random = np.random.default_rng(noise_seed)
+    k = 0
+    tr = []
+    info = {}
+    while env.agents:
+        p = next(a for a in env.agents if infos[a]["passer"])
+        v = team.behaviours.values(obs[p], True) if (k >= len(prefix) or trace) else None
+        a = prefix[k] if k < len(prefix) else int(cont(v))
+        if trace:
+            tr.append((v, a))
+        obs, _, _, _, infos = env.step({ag: (a if ag == p else 0) for ag in env.agents})
+        info = infos[p]
+        k += 1
+    return info["outcome"], k, tr, np.array(env.world.s, dtype=float).copy(), int(info["passes"])
+
+
+def check_replay(env, team, trials, seed):
+    """Replays of (seed, action sequence) from reset must match the original exactly."""
+    bad = 0
+    rng = np.random.default_rng(7)
+    for k in range(trials):
+        es = eval_episode_seed(seed, k)
+        acts = [int(x) for x in rng.integers(5, size=40)]
+        o1, n1, _, s1, _ = rollout(env, team, es, acts, p_shoot)
+        o2, n2, _, s2, _ = rollout(env, team, es, acts[:n1], p_shoot)
+        if o1 != o2 or n1 != n2 or not np.array_equal(s1, s2):
+            bad += 1
+    return bad
+
+
+def oracle(env, team, trials, seed, depth, cont):
+    """At each decision along the continuation's trajectory, try every behaviour sequence of length
+    ``depth`` then ``cont``; success if any scores (see the module docstring)."""
+    import itertools
+    out = Counter()
+    where = Counter()   # at which decision index the first successful branch was found
+    first_action = Counter()
+    combos = list(itertools.product(range(5), repeat=depth))
+    for k in range(trials):
+        es = eval_episode_seed(seed, k)
+        base_out, n, tr, _, _ = rollout(env, team, es, [], cont, trace=True)
+        base_actions = [a for _, a in tr]
+        if base_out == "success":
+            out["success"] += 1
+            where["cont itself"] += 1
+            continue
+        found = None
+        for d in range(n):
+            pre = base_actions[:d]
+            for c in combos:
+                if tuple(base_actions[d:d + depth]) == c:
+                    continue  # that is the continuation's own trajectory: known not to score
+                o, *_ = rollout(env, team, es, pre + list(c), cont)
+                if o == "success":
+                    found = (d, c)
+                    break
+            if found:
+                break
+        if found:
+            out["success"] += 1
+            where[f"decision {found[0]}"] += 1
+            first_action[found[1][0]] += 1
+        else:
+            out[base_out] += 1
+    n = trials
+    return {"success": out["success"] / n, "failure": out["failure"] / n, "draw": out["draw"] / n,
+            "found_at": dict(where), "first_branch_action": {G.ACTIONS[a]: c for a, c in sorted(first_action.items())}}
+
+
+def fair_oracle(env, team, trials, seed, depth, cont, samples):
+    """Open-loop planner that knows the full start state but not the shot noise: for each episode, the
+    best over all 5**depth first-decision sequences (then ``cont``) of the success rate over
+    ``samples`` shot-noise draws; the mean of that max is its success rate (an upper bound for gates
+    that decide the first ``depth`` behaviours and then follow ``cont``)."""
+    import itertools
+    combos = list(itertools.product(range(5), repeat=depth))
+    best, base, best_seq = [], [], Counter()
+    for k in range(trials):
+        es = eval_episode_seed(seed, k)
+        scores = []
+        for c in combos:
+            wins = sum(rollout(env, team, es, list(c), cont, noise_seed=(k, j, 0x5EED))[0] == "success"
+                       for j in range(samples))
+            scores.append(wins / samples)
+        base.append(scores[combos.index((SHOOT,) * depth)])
+        i = int(np.argmax(scores))
+        best.append(scores[i])
+        best_seq["+".join(G.ACTIONS[a] for a in combos[i]) if scores[i] > 0 else "none"] += 1
+    return {"success (E max over sequences)": float(np.mean(best)),
+            "always-shoot under the same noise draws": float(np.mean(base)),
+            "episodes with P(success) > 0 for some sequence": float(np.mean(np.array(best) > 0)),
+            "episodes with P(success) >= 0.5 for some sequence": float(np.mean(np.array(best) >= 0.5)),
+            "best first sequence": dict(best_seq.most_common(8))}
+
+
+def collect_tree(env, team, trials, seed, path):
+    """All 25 two-decision sequences (then always dribble-shoot) of each episode, exact (the episode's
+    own shot-noise draws): success[k, a0, a1], the 9 values at decision 0 (V0[k]) and at decision 1
+    after a0 (V1[k, a0], NaN if a0 ended the episode). Saved to ``path`` (npz)."""
+    succ = np.zeros((trials, 5, 5), dtype=np.int8)
+    V0 = np.zeros((trials, 9))
+    V1 = np.full((trials, 5, 9), np.nan)
+    for k in range(trials):
+        es = eval_episode_seed(seed, k)
+        for a0 in range(5):
+            for a1 in range(5):
+                o, n, tr, _, _ = rollout(env, team, es, [a0, a1], p_shoot, trace=True)
+                succ[k, a0, a1] = o == "success"
+                V0[k] = tr[0][0]
+                if n > 1:
+                    V1[k, a0] = tr[1][0]
+                if n == 1:  # a0 ended the episode: a1 is irrelevant
+                    succ[k, a0, :] = succ[k, a0, a1]
+                    break
+    np.savez(path, success=succ, V0=V0, V1=V1)
+    return path
+
+
+def _state(V, th):
+    b = (np.nan_to_num(V, nan=-1.0) >= np.asarray(th)).astype(np.int64)
+    return (b << np.arange(V.shape[-1])).sum(-1)
+
+
+def table_bounds(path, th, folds=2, seed=0):
+    """Best gate tables over the binarized values for the collected two-decision trees.
+
+    one-step: a table pi0(s0) at the first decision, then always dribble-shoot;
+    two-step: tables pi0(s0), pi1(s1) for the first two decisions (coordinate ascent), then shoot.
+    'fit' = chosen and scored on the same episodes (optimistic); 'held-out' = chosen on the other
+    folds, scored on this one (honest estimate of what such a table achieves). 'full state' = the
+    per-episode best sequence (the oracle with the episode's own noise)."""
+    d = np.load(path)
+    S, V0, V1 = d["success"].astype(float), d["V0"], d["V1"]
+    N = len(S)
+    s0 = _state(V0, th)
+    s1 = _state(V1, th)                    # [N, 5]
+    rng = np.random.default_rng(seed)
+    fold = rng.integers(folds, size=N)
+
+    def fit1(idx):
+        pi = np.full(512, SHOOT)
+        for s in np.unique(s0[idx]):
+            m = idx[s0[idx] == s]
+            pi[s] = int(np.argmax(S[m, :, SHOOT].sum(0) + 1e-9 * (np.arange(5) == SHOOT)))
+        return pi
+
+    def score1(pi, idx):
+        return S[idx, pi[s0[idx]], SHOOT].mean()
+
+    def fit2(idx, iters=6):
+        pi0, pi1 = fit1(idx), np.full(512, SHOOT)
+        for _ in range(iters):
+            a0 = pi0[s0[idx]]
+            s1i = s1[idx, a0]
+            for s in np.unique(s1i):           # pi1 given pi0
+                m = idx[s1i == s]
+                am = pi0[s0[m]]
+                pi1[s] = int(np.argmax(S[m, am, :].sum(0) + 1e-9 * (np.arange(5) == SHOOT)))
+            for s in np.unique(s0[idx]):       # pi0 given pi1
+                m = idx[s0[idx] == s]
+                tot = [S[m, a, pi1[s1[m, a]]].sum() for a in range(5)]
+                pi0[s] = int(np.argmax(np.array(tot) + 1e-9 * (np.arange(5) == SHOOT)))
+        return pi0, pi1
+
+    def score2(pis, idx):
+        pi0, pi1 = pis
+        a0 = pi0[s0[idx]]
+        return S[idx, a0, pi1[s1[idx, a0]]].mean()
+
+    allidx = np.arange(N)
+    out = {"episodes": N, "always shoot": S[:, SHOOT, SHOOT].mean(),
+           "full state, 1 decision then shoot": S[:, :, SHOOT].max(1).mean(),
+           "full state, 2 decisions then shoot": S.max((1, 2)).mean(),
+           "bits table, 1 decision (fit)": score1(fit1(allidx), allidx),
+           "bits table, 2 decisions (fit)": score2(fit2(allidx), allidx)}
+    h1, h2 = [], []
+    for f in range(folds):
+        tr, te = allidx[fold != f], allidx[fold == f]
+        h1.append(score1(fit1(tr), te) * len(te))
+        h2.append(score2(fit2(tr), te) * len(te))
+    out["bits table, 1 decision (held-out)"] = sum(h1) / N
+    out["bits table, 2 decisions (held-out)"] = sum(h2) / N
+    out["distinct s0 states"] = int(len(np.unique(s0)))
+    # Raw values (no binarization): k-nearest-neighbour choice in the standardized 9-value space at
+    # decision 0, fit on the other folds: one behaviour then shoot, or an open-loop pair then shoot.
+    Z = (V0 - V0.mean(0)) / (V0.std(0) + 1e-9)
+    flat = S.reshape(N, 25)
+    for kk in (15, 50):
+        h1 = h2 = 0.0
+        for f in range(folds):
+            tr, te = allidx[fold != f], allidx[fold == f]
+            d2 = ((Z[te, None, :] - Z[None, tr, :]) ** 2).sum(-1)
+            nn = tr[np.argsort(d2, 1)[:, :kk]]          # [te, kk]
+            a1 = S[nn, :, SHOOT].mean(1).argmax(1)
+            h1 += S[te, a1, SHOOT].sum()
+            a2 = flat[nn].mean(1).argmax(1)
+            h2 += flat[te, a2].sum()
+        out[f"raw values kNN k={kk}, 1 decision (held-out)"] = h1 / N
+        out[f"raw values kNN k={kk}, 2 open-loop (held-out)"] = h2 / N
+    # Do the values rank the right behaviour? AUC of each value for "this behaviour, then shoot, scores".
+    out["AUC V_shoot -> shoot scores"] = auc(V0[:, 4], S[:, SHOOT, SHOOT])
+    out["AUC V_receive_i -> pass i then shoot scores"] = auc(V0[:, 5:9].ravel(), S[:, :4, SHOOT].ravel())
+    out["AUC V_pass_i*V_receive_i -> pass i then shoot"] = auc((V0[:, :4] * V0[:, 5:9]).ravel(), S[:, :4, SHOOT].ravel())
+    out["P(pass i then shoot scores), mean over i"] = S[:, :4, SHOOT].mean()
+    b = (V0[:, 5:9] >= th[5]).ravel()
+    out["P(pass i then shoot scores | Vrecv bit=1)"] = S[:, :4, SHOOT].ravel()[b].mean()
+    out["P(pass i then shoot scores | Vrecv bit=0)"] = S[:, :4, SHOOT].ravel()[~b].mean()
+    out["episodes where shoot scores"] = S[:, SHOOT, SHOOT].mean()
+    out["episodes where some pass-then-shoot scores"] = S[:, :4, SHOOT].max(1).mean()
+    return out
+
+
+def view_mismatch(env, team, trials, seed):
+    """The gate's V_receive (receive module on the passer's reconstruction of receiver i's view,
+    ``Scene.seen_from``) against the same module on receiver i's *own* observation (what the module was
+    pretrained on), at every decision of random play; and the goal-distance feature of both."""
+    from mas.estimation import Scene, receive_features
+    B, L = team.behaviours, team.behaviours.layout
+    rng = np.random.default_rng((seed, 98))
+    rows = []
+    for k in range(trials):
+        obs, infos = env.reset(seed=eval_episode_seed(seed, k))
+        while env.agents:
+            p = next(a for a in env.agents if infos[a]["passer"])
+            v = B.values(obs[p], True)
+            sc = Scene(obs[p], L)
+            for i, q in enumerate(infos[p]["receivers"]):
+                est = receive_features(sc.seen_from(i), L)
+                own = receive_features(obs[q], L)
+                v_own = B.V["receive"][B.recv_bins(own)]
+                rows.append((v[5 + i], v_own, est[3], own[3], B.recv_bins(est) == B.recv_bins(own),
+                             float(obs[p][L.goal[1]])))
+            a = int(rng.integers(5))
+            obs, _, _, _, infos = env.step({ag: (a if ag == p else 0) for ag in env.agents})
+    R = np.array(rows, dtype=float)
+    t = TH["recv"]
+    far = R[:, 5] >= 11.99
+    return {"receiver views": len(R), "same receive state (est vs own)": R[:, 4].mean(),
+            "same V_receive bit": ((R[:, 0] >= t) == (R[:, 1] >= t)).mean(),
+            "bit 1 est / bit 1 own": ((R[:, 0] >= t).mean(), (R[:, 1] >= t).mean()),
+            "passer's goal distance clipped at 12 m (share of views)": far.mean(),
+            "mean goal-distance error est-own (passer clipped)": (R[far, 2] - R[far, 3]).mean() if far.any() else float("nan"),
+            "mean goal-distance error est-own (not clipped)": (R[~far, 2] - R[~far, 3]).mean() if (~far).any() else float("nan"),
+            "same receive state | passer clipped": R[far, 4].mean() if far.any() else float("nan"),
+            "same receive state | not clipped": R[~far, 4].mean() if (~far).any() else float("nan")}
+
+
+def start_features(env, team, trials, seed):
+    """The modules' continuous input features (before binning) at decision 0 of eval episodes 0..trials-1:
+    4 x pass (4), shot (3), 4 x reconstructed receive (5): 39 numbers per episode."""
+    from mas.estimation import Scene, pass_features, receive_features, shot_features
+    L = team.behaviours.layout
+    F = []
+    for k in range(trials):
+        obs, infos = env.reset(seed=eval_episode_seed(seed, k))
+        p = next(a for a in env.agents if infos[a]["passer"])
+        sc = Scene(obs[p], L)
+        f = [x for i in range(4) for x in pass_features(sc, i, L)] + list(shot_features(sc, L))
+        f += [x for i in range(4) for x in receive_features(sc.seen_from(i), L)]
+        F.append(f)
+    return np.array(F, dtype=float)
+
+
+def knn_bounds(X, S, folds=2, seed=0, ks=(15, 50)):
+    """Held-out kNN choice (standardized X) of one behaviour then shoot, and of an open-loop pair then shoot."""
+    N = len(S)
+    fold = np.random.default_rng(seed).integers(folds, size=N)
+    Z = (X - X.mean(0)) / (X.std(0) + 1e-9)
+    flat = S.reshape(N, 25)
+    out = {}
+    for kk in ks:
+        h1 = h2 = 0.0
+        for f in range(folds):
+            tr, te = np.flatnonzero(fold != f), np.flatnonzero(fold == f)
+            d2 = ((Z[te, None, :] - Z[None, tr, :]) ** 2).sum(-1)
+            nn = tr[np.argsort(d2, 1)[:, :kk]]
+            h1 += S[te, S[nn, :, SHOOT].mean(1).argmax(1), SHOOT].sum()
+            h2 += flat[te, flat[nn].mean(1).argmax(1)].sum()
+        out[f"kNN k={kk}: 1 decision / 2 open-loop (held-out)"] = (h1 / N, h2 / N)
+    return out
+
+
+def jitter_oracle(env, team, trials, seed, depth, cont, samples, sigma):
+    """Is the oracle's success structure or chaos? The start scene of each eval episode, read back
+    after the reset, replayed through ``reset(options={"scene": ...})`` with every robot and the ball
+    moved by N(0, sigma^2) m per axis and headings by N(0, sigma^2) rad (same env seed, so the same
+    shot-noise stream); per sequence the success rate over ``samples`` jitters. Reports the bound
+    E max over sequences, and how often the unjittered best sequence still scores when jittered."""
+    import itertools
+    combos = list(itertools.product(range(5), repeat=depth))
+    best, keep, base, zero_ok = [], [], [], 0
+    for k in range(trials):
+        es = eval_episode_seed(seed, k)
+        env.reset(seed=es)
+        gen = copy.deepcopy(env._np_random)  # the shot-noise stream as the seeded reset leaves it
+        st = np.array(env.world.s, dtype=float)
+        scene0 = {"offense": [(r[1], r[2], r[0]) for r in st[:5]], "defense": [(r[1], r[2], r[0]) for r in st[5:9]],
+                  "ball": (st[9][1], st[9][2])}
+        rng = np.random.default_rng((k, 0x7177))
+
+        def run(seq, scene):
+            obs, infos = env.reset(seed=es, options={"scene": scene})
+            env._np_random = copy.deepcopy(gen)  # a scene reset draws nothing: restore the same stream
+            j = 0
+            while env.agents:
+                p = next(a for a in env.agents if infos[a]["passer"])
+                a = seq[j] if j < len(seq) else int(cont(team.behaviours.values(obs[p], True)))
+                obs, _, _, _, infos = env.step({ag: (a if ag == p else 0) for ag in env.agents})
+                info = infos[p]
+                j += 1
+            return info["outcome"] == "success"
+
+        orig = [run(list(c), scene0) for c in combos]
+        zero_ok += int(orig == [rollout(env, team, es, list(c), cont)[0] == "success" for c in combos])
+        scenes = []
+        for _ in range(samples):
+            jit = lambda r: (r[0] + rng.normal(0, sigma), r[1] + rng.normal(0, sigma), r[2] + rng.normal(0, sigma))  # noqa
+            bx, by = scene0["ball"]
+            scenes.append({"offense": [jit(r) for r in scene0["offense"]], "defense": [jit(r) for r in scene0["defense"]],
+                           "ball": (bx + rng.normal(0, sigma), by + rng.normal(0, sigma))})
+        rates = [np.mean([run(list(c), sc) for sc in scenes]) for c in combos]
+        best.append(max(rates))
+        base.append(rates[combos.index((SHOOT,) * depth)])
+        if any(orig):
+            keep.append(rates[int(np.argmax(orig))])
+    return {"scene replay == seeded reset (episodes)": f"{zero_ok}/{trials}",
+            "unjittered oracle success": len(keep) / trials,
+            "jittered: E max over sequences": float(np.mean(best)),
+            "jittered: always shoot": float(np.mean(base)),
+            "P(oracle's sequence scores | jittered)": float(np.mean(keep)) if keep else float("nan")}
+
+
+def auc(scores, labels):
+    s, y = np.asarray(scores, float), np.asarray(labels, int)
+    pos, neg = s[y == 1], s[y == 0]
+    if len(pos) == 0 or len(neg) == 0:
+        return float("nan")
+    # P(score_pos > score_neg) + 0.5 P(=)
+    gt = (pos[:, None] > neg[None, :]).mean()
+    eq = (pos[:, None] == neg[None, :]).mean()
+    return float(gt + 0.5 * eq)
+
+
+def diagnostics(env, team, trials, seed, mode):
+    """Per decision: pass received by the intended receiver; dribble-shoot step outcome."""
+    rng = np.random.default_rng((seed, 99))
+    passes, shots = [], []   # (V_pass, bit, ok, V_recv, chained_goal) / (V_shoot, bit, step_goal, ends, episode_goal)
+    for k in range(trials):
+        es = eval_episode_seed(seed, k)
+        obs, infos = env.reset(seed=es)
+        ep_pass, ep_shot = [], []
+        while env.agents:
+            p = next(a for a in env.agents if infos[a]["passer"])
+            v = team.behaviours.values(obs[p], True)
+            a = int(rng.integers(5)) if mode == "random" else SHOOT
+            recv = infos[p]["receivers"]
+            obs, _, _, _, infos = env.step({ag: (a if ag == p else 0) for ag in env.agents})
+            info = infos[p]
+            if a < SHOOT:
+                q = recv[a]
+                ok = info["event"] == "received" and infos[q]["passer"]
+                ep_pass.append([v[a], int(v[a] >= TH["pass"]), int(ok), v[5 + a], int(v[5 + a] >= TH["recv"])])
+            else:
+                ep_shot.append([v[4], int(v[4] >= TH["shot"]), int(info["event"] == "goal"),
+                                int(not (info["event"] == "time_cap" and infos[p]["passer"]))])
+        goal = int(info.get("outcome") == "success")
+        passes += [r + [goal] for r in ep_pass]
+        shots += [r + [goal] for r in ep_shot]
+    res = {"mode": mode}
+    if passes:
+        P = np.array(passes)
+        res["passes"] = len(P)
+        res["pass_ok_rate"] = P[:, 2].mean()
+        for b in (1, 0):
+            m = P[:, 1] == b
+            res[f"pass_ok | Vpass bit={b}"] = (P[m, 2].mean() if m.any() else float("nan"), int(m.sum()))
+        res["mean V_pass (predicted)"] = P[:, 0].mean()
+        res["AUC V_pass -> received"] = auc(P[:, 0], P[:, 2])
+        for b in (1, 0):
+            m = P[:, 4] == b
+            res[f"episode success after pass | Vrecv bit={b}"] = (P[m, 5].mean() if m.any() else float("nan"), int(m.sum()))
+        res["AUC V_recv -> episode success"] = auc(P[:, 3], P[:, 5])
+    if shots:
+        S = np.array(shots)
+        res["dribble-shoot decisions"] = len(S)
+        for b in (1, 0):
+            m = S[:, 1] == b
+            res[f"step goal | Vshoot bit={b}"] = (S[m, 2].mean() if m.any() else float("nan"), int(m.sum()))
+            e = m & (S[:, 3] == 1)
+            res[f"goal | step ended (not time_cap), Vshoot bit={b}"] = (S[e, 2].mean() if e.any() else float("nan"), int(e.sum()))
+            res[f"episode success | Vshoot bit={b}"] = (S[m, 4].mean() if m.any() else float("nan"), int(m.sum()))
+        res["AUC V_shoot -> step goal"] = auc(S[:, 0], S[:, 2])
+        res["AUC V_shoot -> episode success"] = auc(S[:, 0], S[:, 4])
+    return res
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--config", default=str(ROOT / "configs" / "offense5on4.yaml"))
+    ap.add_argument("--trials", type=int, default=500)
+    ap.add_argument("--policy", default="all",
+                    help="all | random | a policy name (see --list) | oracleN[:CONT] | fairN[:CONT]")
+    ap.add_argument("--seeds", default="eval", choices=("eval", "train"),
+                    help="eval: mas eval's seeds; train: training seeds (for choosing t without peeking)")
+    ap.add_argument("--noise-samples", type=int, default=8, help="shot-noise draws per sequence (fairN)")
+    ap.add_argument("--collect", metavar="NPZ", help="collect the two-decision trees of --trials episodes")
+    ap.add_argument("--analyze", metavar="NPZ", help="best binarized gate tables on collected trees")
+    ap.add_argument("--mismatch", action="store_true", help="gate's reconstructed V_receive vs receivers' own views")
+    ap.add_argument("--sigma", type=float, default=0.05, help="jitterN: start-scene jitter (m, rad)")
+    ap.add_argument("--list", action="store_true")
+    ap.add_argument("--check-replay", type=int, default=0, metavar="N")
+    ap.add_argument("--diagnostics", action="store_true")
+    args = ap.parse_args(argv)
+
+    config = load_config(args.config, [f"algo.pretrain.cache={ROOT / 'runs' / 'cache'}"])
+    t = config.algo.thresholds
+    TH.update({"pass": t.pass_value, "shot": t.shot_value, "recv": t.receive_value})
+    P = policies()
+    if args.list:
+        print("\n".join(["random"] + list(P)))
+        return
+    snap, path, _ = G.load_or_pretrain(config, log=lambda m: print(m, file=sys.stderr))
+    env = make_env(config.game)
+    team = G.make_team(config.algo, env, snap)
+    seed = config.seed
+    print(f"modules {path}; thresholds {TH}; seed {seed}; trials {args.trials}; seeds {args.seeds}")
+    t0 = time.time()
+    if args.check_replay:
+        bad = check_replay(env, team, args.check_replay, seed)
+        print(f"replay check: {bad} of {args.check_replay} episodes differ")
+    if args.diagnostics:
+        for mode in ("random", "shoot"):
+            print(json.dumps(diagnostics(env, team, args.trials, seed, mode), indent=1, default=float))
+    if args.mismatch:
+        print(json.dumps(view_mismatch(env, team, args.trials, seed), indent=1, default=float))
+    if args.collect:
+        collect_tree(env, team, args.trials, seed, args.collect)
+        print(f"collected {args.trials} episodes -> {args.collect}")
+    if args.analyze:
+        thr = [TH["pass"]] * 4 + [TH["shot"]] + [TH["recv"]] * 4
+        for name, th in (("configured thresholds", thr),):
+            r = table_bounds(args.analyze, th)
+            print(name)
+            for key, val in r.items():
+                print(f"  {key:45s} {val:.3f}" if isinstance(val, float) else f"  {key:45s} {val}")
+        d = np.load(args.analyze)
+        F = start_features(env, team, len(d["success"]), seed)
+        print("modules' 39 continuous input features at decision 0 (finer than the 9 values):")
+        for key, val in knn_bounds(F, d["success"].astype(float)).items():
+            print(f"  {key:45s} {val[0]:.3f} / {val[1]:.3f}")
+        print("the 9 values at decision 0, same kNN:")
+        for key, val in knn_bounds(d["V0"], d["success"].astype(float)).items():
+            print(f"  {key:45s} {val[0]:.3f} / {val[1]:.3f}")
+    if args.policy.startswith("jitter"):
+        name, _, cont = args.policy.partition(":")
+        depth = int(name[len("jitter"):])
+        cont_f = {"shoot": p_shoot, **P}[cont or "shoot"]
+        r = jitter_oracle(env, team, args.trials, seed, depth, cont_f, args.noise_samples, args.sigma)
+        print(f"{args.policy} sigma={args.sigma}: " + json.dumps(r))
+    elif args.policy.startswith("fair"):
+        name, _, cont = args.policy.partition(":")
+        depth = int(name[len("fair"):])
+        cont_f = {"shoot": p_shoot, **P}[cont or "shoot"]
+        r = fair_oracle(env, team, args.trials, seed, depth, cont_f, args.noise_samples)
+        print(f"{args.policy:28s} " + json.dumps(r))
+    elif args.policy.startswith("oracle"):
+        name, _, cont = args.policy.partition(":")
+        depth = int(name[len("oracle"):])
+        cont_f = {"shoot": p_shoot, **P}[cont or "shoot"]
+        r = oracle(env, team, args.trials, seed, depth, cont_f)
+        print(f"{args.policy:28s} " + json.dumps(r))
+    elif args.policy:
+        names = ["random"] + list(P) if args.policy == "all" else args.policy.split(",")
+        print(f"{'policy':28s} {'success':>8s} {'failure':>8s} {'draw':>7s} {'passes/ep':>9s} {'dec/ep':>7s} {'shoot%':>7s}")
+        for name in names:
+            r = eval_policy(env, team, None if name == "random" else P[name], args.trials, seed, args.seeds)
+            print(f"{name:28s} {r['success']:8.3f} {r['failure']:8.3f} {r['draw']:7.3f} {r['passes/ep']:9.2f} "
+                  f"{r['decisions/ep']:7.2f} {r['shoot_share']:7.2f}", flush=True)
+    env.close()
+    print(f"[{time.time() - t0:.0f} s]")
+
+
+if __name__ == "__main__":
+    main()
