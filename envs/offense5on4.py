@@ -27,7 +27,8 @@ Passer actions (macro actions, each a closed-loop behaviour with ball gazing)
           (so long shots miss more often, as a real kicker's would).
           Why `shot_range`: the scripted defence never guards the goal, so with shots from anywhere
           dribble-shoot alone scored 25 % and random play 10 % (paper: 2 %); with 10 m, random play
-          gives about 3 % success, 92 % failure, 5 % draw, always dribble-shoot 9 %.
+          gives about 6 % success, 89 % failure, 6 % draw, always dribble-shoot 13.5 % (1000 episodes
+          on `mas eval`'s seeds, `benchmarks/gate_bounds.py`).
 Receiver order (`receiver_order`, fixed at each decision, the same in the observation, the action
     and `infos[agent]["receivers"]`): "bearing" (default) = by bearing from the player's heading,
     clockwise-most first: receiver 1 is the one most to its right, receiver 4 most to its left;
