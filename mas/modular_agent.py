@@ -39,6 +39,7 @@ import math
 
 import numpy as np
 
+from mas import _sweep
 from mas._agent_kernel import PYTHON, TRAINED, first_bad_row, observe_one, observe_seq
 from mas._snapshot import check_index, expect
 from mas.forward_model import Transition
@@ -131,8 +132,12 @@ class ModularAgent:
     def act(self, s: int, epsilon: float = 0.0, rng=None) -> int:
         """Epsilon-greedy action of the selected module (soft: on the responsibility-mixed Q)."""
         s = check_index(s, self.n_states, "s")
-        if self.selection == "hard" or self.lock > 0:
-            return self.modules[self.selected].act(s, epsilon, rng)
+        if self.selection == "hard" or self.lock > 0:   # Planner.epsilon_greedy, inlined: called every decision
+            if epsilon > 0 and rng.random() < epsilon:
+                return int(rng.integers(self.n_actions))
+            F = self.modules[self.selected].planner._F
+            best, ties = _sweep.greedy(F, s, self.n_actions)
+            return best if rng is None or ties == 1 else _sweep.nth_best(F, s, self.n_actions, int(rng.integers(ties)))
         if epsilon > 0 and rng.random() < epsilon:
             return int(rng.integers(self.n_actions))
         rows = [(w, m.planner.q_values(s)) for w, m in zip(self.resp, self.modules) if w > 0]
