@@ -132,14 +132,12 @@ class ModularAgent:
     def act(self, s: int, epsilon: float = 0.0, rng=None) -> int:
         """Epsilon-greedy action of the selected module (soft: on the responsibility-mixed Q)."""
         s = check_index(s, self.n_states, "s")
-        if self.selection == "hard" or self.lock > 0:   # Planner.epsilon_greedy, inlined: called every decision
-            if epsilon > 0 and rng.random() < epsilon:
-                return int(rng.integers(self.n_actions))
+        if epsilon > 0 and rng.random() < epsilon:
+            return int(rng.integers(self.n_actions))
+        if self.selection == "hard" or self.lock > 0:   # Planner.greedy, inlined: called every decision
             F = self.modules[self.selected].planner._F
             best, ties = _sweep.greedy(F, s, self.n_actions)
             return best if rng is None or ties == 1 else _sweep.nth_best(F, s, self.n_actions, int(rng.integers(ties)))
-        if epsilon > 0 and rng.random() < epsilon:
-            return int(rng.integers(self.n_actions))
         rows = [(w, m.planner.q_values(s)) for w, m in zip(self.resp, self.modules) if w > 0]
         if len(rows) == 1:
             return greedy_index(rows[0][1], rng)
