@@ -106,19 +106,21 @@ def make_value_cmp2(k):  # argmax over [k·V_pass_i·V_receive_i, V_shoot]
     return f
 
 
-def p_bits_shoot_first(v):
-    """Binarized: shoot if the shot bit; else the first receiver with pass & receive bits, else the
-    first with the pass bit; else shoot."""
-    bp, bs, br = bits(v)
-    if bs:
+def bits_shoot_first(fallback):
+    """Binarized: shoot if the shot bit; else the first receiver with pass & receive bits, else the first
+    receiver with the ``fallback`` bit ("pass" or "recv"); else shoot."""
+    def f(v):
+        bp, bs, br = bits(v)
+        if bs:
+            return SHOOT
+        for i in range(4):
+            if bp[i] and br[i]:
+                return i
+        for i, b in enumerate(bp if fallback == "pass" else br):
+            if b:
+                return i
         return SHOOT
-    for i in range(4):
-        if bp[i] and br[i]:
-            return i
-    for i in range(4):
-        if bp[i]:
-            return i
-    return SHOOT
+    return f
 
 
 def p_bits_pass_first(v):
@@ -130,27 +132,13 @@ def p_bits_pass_first(v):
     return SHOOT
 
 
-def p_bits_recv_shoot(v):
-    """Binarized: shoot if shot bit; else pass to the first receiver with the receive bit (pass bit
-    preferred); else shoot."""
-    bp, bs, br = bits(v)
-    if bs:
-        return SHOOT
-    for i in range(4):
-        if br[i] and bp[i]:
-            return i
-    for i in range(4):
-        if br[i]:
-            return i
-    return SHOOT
-
-
 def policies() -> dict:
     P = {"a_shoot": p_shoot, "b_best_pass": p_best_pass, "b2_best_recv": p_best_recv}
     for t in (0.1, 0.15, 0.2, 0.3, 0.4):
         P[f"c_t{t}"] = make_c(t)
-    for name in ("bits_shoot_first", "bits_pass_first", "bits_recv_shoot"):
-        P[f"d_{name}"] = globals()[f"p_{name}"]
+    P["d_bits_shoot_first"] = bits_shoot_first("pass")
+    P["d_bits_pass_first"] = p_bits_pass_first
+    P["d_bits_recv_shoot"] = bits_shoot_first("recv")
     for k in (0.5, 0.75, 1.0, 1.5, 2.0, 4.0):
         P[f"e_argmax_k{k}Vr_vs_Vs"] = make_value_cmp(k)
         P[f"e_argmax_k{k}VpVr_vs_Vs"] = make_value_cmp2(k)

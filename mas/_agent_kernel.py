@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 from mas._sweep import _count, _find, update
@@ -97,7 +96,7 @@ def _step(mods, n_ents, wt, wll, wknown, wpos, allowed, s, a, r, s2, x, tau, don
         return selected, lock, ll_prev, PYTHON, selected, 0     # no room for a new entry: Python grows the table
     n_ents[selected] = _count(ent, cnt, heads, stats, n_ents[selected], s, a, x, r, tau, 1.0)
     return selected, lock, ll_prev, TRAINED, selected, update(F, I, heap, ent, cnt, heads, stats, consts[3],
-                                                               consts[4], sa, int(consts[5]), )
+                                                               consts[4], sa, int(consts[5]))
 
 
 @njit(cache=True)
@@ -121,7 +120,7 @@ def observe_seq(mods, n_ents, totals, backups, wt, wll, wknown, wpos, allowed, T
     for i in range(start, T.shape[0]):
         done = T[i, 5] != 0.0
         s2 = int(T[i, 3])
-        may_spawn = spawn_open and np.all(totals >= consts[8])
+        may_spawn = spawn_open and totals.min() >= consts[8]
         selected, lock, ll, code, k, result = _step(
             mods, n_ents, wt, wll, wknown, wpos, allowed, int(T[i, 0]), int(T[i, 1]), T[i, 2], s2,
             terminal if done else s2, T[i, 4], done, selected, lock, learning, may_spawn, pending, consts)

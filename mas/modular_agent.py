@@ -39,7 +39,6 @@ import math
 
 import numpy as np
 
-from mas import _sweep
 from mas._agent_kernel import PYTHON, TRAINED, first_bad_row, observe_one, observe_seq
 from mas._snapshot import check_index, expect
 from mas.forward_model import Transition
@@ -134,10 +133,8 @@ class ModularAgent:
         s = check_index(s, self.n_states, "s")
         if epsilon > 0 and rng.random() < epsilon:
             return int(rng.integers(self.n_actions))
-        if self.selection == "hard" or self.lock > 0:   # Planner.greedy, inlined: called every decision
-            F = self.modules[self.selected].planner._F
-            best, ties = _sweep.greedy(F, s, self.n_actions)
-            return best if rng is None or ties == 1 else _sweep.nth_best(F, s, self.n_actions, int(rng.integers(ties)))
+        if self.selection == "hard" or self.lock > 0:
+            return self.modules[self.selected].planner.greedy(s, rng)
         rows = [(w, m.planner.q_values(s)) for w, m in zip(self.resp, self.modules) if w > 0]
         if len(rows) == 1:
             return greedy_index(rows[0][1], rng)

@@ -19,6 +19,7 @@ unexplored (s,a)) is not mistaken for a change of the other agents' behaviour.
 from __future__ import annotations
 
 import math
+
 import numpy as np
 
 from mas.forward_model import Transition
@@ -34,8 +35,8 @@ def score_transition(module, t, min_visits: float) -> tuple[float, bool]:
 class ReliabilityWindow:
     """The last ``size`` transitions and, per module, their predictive log-likelihoods.
 
-    Stored as ring buffers (numpy), oldest first by age from ``start``, so that the compiled
-    observe step (``mas._agent_kernel``) reads and writes the same window as these methods.
+    Stored as ring buffers (numpy): ``_pos`` holds the next slot to write and the number of entries, so
+    the compiled observe step (``mas._agent_kernel``) reads and writes the same window as these methods.
     Sums run oldest to newest, as over a ``deque``.
     """
 
