@@ -20,7 +20,7 @@ algo:
   q_init: 0.0
   thresholds:             # bit = value >= threshold
     pass_value: 0.7       # V_pass: estimated probability that the receiver traps the pass (median ~0.83)
-    shot_value: 0.2       # V_shoot: discounted probability that dribble-shoot scores (~75th percentile)
+    shot_value: 0.2       # V_shoot: discounted probability that dribble-shoot scores (~84th percentile)
     receive_value: 0.1    # V_receive of receiver i's reconstructed view (P(reception) x its V_shoot)
   pretrain:
     trials: 3000          # random-behaviour episodes for the modules

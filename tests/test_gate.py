@@ -298,6 +298,22 @@ def test_eval_prints_the_json_line(short_run, capsys):
         assert last["success"] + last["failure"] + last["draw"] == pytest.approx(1.0)
 
 
+
+def test_eval_refuses_modules_of_another_feature_version(short_run, capsys, tmp_path):
+    import shutil
+    from trainers.experiments.gate import FEATURE_VERSION
+
+    tmp, _ = short_run
+    run = tmp_path / "run"
+    shutil.copytree(tmp / "run", run)
+    snap = mas.load(run / "modules.mas")
+    snap["version"] = FEATURE_VERSION - 1   # pretrained with the older bins
+    mas.save(snap, run / "modules.mas")
+    before = (run / "modules.mas").read_bytes()
+    code, out, err = _run_main(["eval", str(run), "--trials", "2"], capsys)
+    assert code == 2 and str(run / "modules.mas") in err and "feature version" in err and "pretrain" in err
+    assert (run / "modules.mas").read_bytes() == before
+
 def test_configs_have_1500_trials_and_the_right_gate_sizes():
     from trainers.config import load_config
 

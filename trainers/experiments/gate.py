@@ -6,9 +6,9 @@ egocentric state binned from the features of ``mas.estimation`` (the observation
 
     pass     (distance to the receiver | pass-line clearance | the receiver's marker distance |
              pressure: nearest defender to me), 81 states                                       1 action
-    shoot    (goal distance | shot-line clearance | defenders ahead on the way to the goal), 36   1 action
+    shoot    (goal distance | shot-line clearance | defenders ahead on the way to the goal), 140  1 action
     receive  (incoming-line clearance | marker | goal distance | defenders ahead), own view, 81
-             states, chained to the shoot states (81 + 36 states)                               1 action
+             states, chained to the shoot states (81 + 140 states)                              1 action
 
 The four "pass to receiver i" behaviours share the pass module, evaluated on receiver i's features.
 The behaviour values V are read from each module's planner (``planner.V[state]``).
@@ -49,7 +49,8 @@ call (``mas.estimation_kernel``, tested equal to the Python features; ``Behaviou
 is the Python path).
 
 Thresholds (defaults, configurable): V_pass >= 0.7 (reception probability; the median pass is 0.83),
-V_shoot >= 0.2 and V_receive >= 0.1 (about the 75th percentile of each over random-play decisions).
+V_shoot >= 0.2 and V_receive >= 0.1 (about the 84th and the 75th percentile over random-play decisions;
+shot thresholds 0.15 and 0.3 gave lower greedy gates, 7 % against 8 % over 3 seeds).
 
 Top layer: ``mas.gate.Gate`` (SMDP Q-learning, tau = frames·dt s) over the binarized values
 (``mas.gate.Binarizer``; thresholds ``algo.thresholds``): 512 states with the estimators, 32 without;
@@ -110,11 +111,15 @@ TABLES = "tables.mas"
 MODULES = "modules.mas"
 ACTIONS = ("pass_1", "pass_2", "pass_3", "pass_4", "dribble_shoot")
 SHOOT = 4
-FEATURE_VERSION = 3
+FEATURE_VERSION = 4   # 4: the shoot module's finer bins (36 -> 140 states)
 # Bin edges of the modules' states (part of the pretrain cache key); () = feature not used.
 PASS_EDGES = ((4.0, 8.0), (0.6, 1.5), (1.2, 2.5), (1.0, 2.0))            # 3·3·3·3 = 81 states
-SHOT_EDGES = ((4.0, 7.0, 10.0), (0.8, 2.0), (1.0, 2.0))                  # 4·3·3 = 36 states
-RECV_EDGES = ((), (0.6, 1.5), (1.2, 2.5), (6.0, 10.0), (1.0, 2.0))       # 81 states (+ 36 shoot states)
+# The shoot bins are finer than the others' because the gate's best use of V_shoot is telling a shot worth
+# taking from one that is not: with 4·3·3 = 36 states (version 3) V_shoot ranked dribble-shoot outcomes
+# with an AUC of 0.69 and the learned greedy gate scored 3-5 % (always dribble-shoot: 13.5 %); with these
+# 7·5·4 it is 0.75 and the gate 8 % (6 seeds; issue 4's note). More pretraining did not help either bin set.
+SHOT_EDGES = ((3.0, 4.5, 6.0, 7.5, 9.0, 11.0), (0.5, 1.0, 1.5, 2.5), (1.0, 2.0, 3.0))  # 7·5·4 = 140 states
+RECV_EDGES = ((), (0.6, 1.5), (1.2, 2.5), (6.0, 10.0), (1.0, 2.0))       # 81 states (+ 140 shoot states)
 GATE_STREAM = 0x6A7E
 PRETRAIN_STREAM = 0x9E7A
 
@@ -161,6 +166,9 @@ class Behaviours:
     """The a-priori modules and the 9 (or 5) gate inputs computed from one attacker's observation."""
 
     def __init__(self, snapshot: dict, layout: ObsLayout):
+        if snapshot.get("version") != FEATURE_VERSION:   # other bins: its V would be read at wrong states
+            raise ValueError(f"behaviour modules of feature version {snapshot.get('version')!r}; this code "
+                             f"bins version {FEATURE_VERSION}: pretrain them again (mas pretrain CONFIG)")
         self.layout = layout
         self.pass_bins, self.shot_bins, self.recv_bins = (FeatureBins(PASS_EDGES), FeatureBins(SHOT_EDGES),
                                                           FeatureBins(RECV_EDGES))
@@ -568,7 +576,10 @@ def evaluate(config: ExperimentConfig, run_dir, *, trials: int, epsilon: float, 
     snap = mas.load(run_dir / MODULES)
     env = make_env(config.game)
     try:
-        team = make_team(config.algo, env, snap)
+        try:
+            team = make_team(config.algo, env, snap)
+        except ValueError as err:   # modules of an older feature version
+            raise ConfigError(f"{run_dir / MODULES}: {err}") from None
         team.load(tables["gate"])
         out = []
         for k in range(trials):
