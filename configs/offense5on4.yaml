@@ -15,7 +15,9 @@ algo:
   name: gate
   estimators: true        # false: configs/offense5on4_no_estimators.yaml (Fig. 15)
   epsilon: 0.2            # 80 % greedy / 20 % random
-  alpha: 0.1              # gate learning rate
+  alpha: 0.001            # gate step size: its floor under the visits schedule
+  alpha_schedule: visits  # step max(alpha, 1/n) at an entry's n-th update (a sample average); 'constant':
+                          # alpha every update (greedy gate 7.7 % with alpha 0.1, against 10.5 %: issue 4)
   gamma: 0.99             # gate discount per simulated second (semi-Markov: gamma ** (frames * dt))
   q_init: 0.0
   thresholds:             # bit = value >= threshold

@@ -13,7 +13,7 @@ team's knowledge. A player that did not decide sends a zero delta. When only one
 entry (the common case: a player rarely decides twice from the same gate state in one episode) the
 merged entry is exactly its update; entries updated by several players get the sum of their
 increments (each computed against the same start value), which is what the same updates applied in
-turn to one table would give to first order in alpha. The sum is order-free, so the merge does not
+turn to one table would give to first order in the step size. The sum is order-free, so the merge does not
 depend on which player reports first.
 """
 from __future__ import annotations
@@ -89,7 +89,7 @@ def circulate_episode(gates: Mapping[str, Gate], base: dict, decisions: Sequence
         if entry is None:
             entry = mine[(s, a)] = [float(Qb[s, a]), float(Nb[s, a])]
         td = gate.target(r, tau, next_max) - entry[0]
-        entry[0] += gate.alpha * td
+        entry[0] += gate.step_size(entry[1]) * td
         entry[1] += 1.0
     Q, visits = np.array(Qb, dtype=float), np.array(Nb, dtype=float)
     deciders = [own[player] for player in gates if player in own]      # in gates order: the sum's order

@@ -11,8 +11,12 @@ Gate: tabular Q-learning over those states with the behaviour modules as actions
     Q(s,a) += alpha · (r + gamma ** tau · max_a' Q(s',a') - Q(s,a))     (target r at an episode end)
 
 with tau the decision's elapsed time (seconds: frames × dt) and gamma the discount per second.
-``visits`` counts updates per (s,a). Action selection is epsilon-greedy (epsilon 0.2 = the paper's
-"80 % greedy / 20 % random"), ties broken at random.
+``visits`` counts updates per (s,a). The step size is ``alpha`` (``schedule="constant"``) or, with
+``schedule="visits"``, ``max(alpha, 1 / n)`` for the entry's n-th update: the sample average of its
+targets until n reaches 1/alpha, then a constant step. Why the second: a goal pays +10 and comes
+after ~1 in 7 shots, so a constant step of 0.1 leaves an entry's Q at the mercy of its last ~10
+outcomes; the greedy policy then stops trying entries that had a bad run. Action selection is
+epsilon-greedy (epsilon 0.2 = the paper's "80 % greedy / 20 % random"), ties broken at random.
 
 Snapshots: ``export()`` gives a plain dict (``mas.save`` writes it); ``merge_deltas`` (see
 ``mas.circulation``) combines teammates' per-episode changes.
@@ -56,14 +60,19 @@ class Gate:
 
     KIND = "Gate"
 
+    SCHEDULES = ("constant", "visits")
+
     def __init__(self, n_states: int, n_actions: int, *, alpha: float = 0.1, gamma: float = 0.95,
-                 q_init: float = 0.0):
+                 q_init: float = 0.0, schedule: str = "constant"):
         if n_states < 1 or n_actions < 1:
             raise ValueError(f"need n_states >= 1 and n_actions >= 1, got {n_states}, {n_actions}")
         if not 0.0 < alpha <= 1.0 or not 0.0 <= gamma <= 1.0:
             raise ValueError(f"need alpha in (0, 1] and gamma in [0, 1], got {alpha}, {gamma}")
+        if schedule not in self.SCHEDULES:
+            raise ValueError(f"schedule must be one of {self.SCHEDULES}, got {schedule!r}")
         self.n_states, self.n_actions = int(n_states), int(n_actions)
         self.alpha, self.gamma, self.q_init = float(alpha), float(gamma), float(q_init)
+        self.schedule = schedule
         self.Q = np.full((self.n_states, self.n_actions), self.q_init)
         self.visits = np.zeros((self.n_states, self.n_actions))
         self._shared = False   # Q and visits are another's arrays (``load(share=True)``): copy before writing
@@ -79,9 +88,13 @@ class Gate:
             self.Q, self.visits, self._shared = self.Q.copy(), self.visits.copy(), False
         target = self.target(r, tau, None if done else float(self.Q[s2].max()))
         td = target - float(self.Q[s, a])
-        self.Q[s, a] += self.alpha * td
+        self.Q[s, a] += self.step_size(float(self.visits[s, a])) * td
         self.visits[s, a] += 1.0
         return td
+
+    def step_size(self, visits: float) -> float:
+        """The step of an entry's next update, ``visits`` its updates so far (see the module docstring)."""
+        return self.alpha if self.schedule == "constant" else max(self.alpha, 1.0 / (visits + 1.0))
 
     def target(self, r: float, tau: float, next_max: float | None) -> float:
         """The SMDP backup target: ``r`` at an episode end (``next_max`` None), else
@@ -91,14 +104,15 @@ class Gate:
     # ------------------------------------------------------------ snapshots
     def export(self) -> dict:
         return {"kind": self.KIND, "n_states": self.n_states, "n_actions": self.n_actions,
-                "alpha": self.alpha, "gamma": self.gamma, "q_init": self.q_init,
+                "alpha": self.alpha, "gamma": self.gamma, "q_init": self.q_init, "schedule": self.schedule,
                 "Q": self.Q.copy(), "visits": self.visits.copy()}
 
     @classmethod
     def from_snapshot(cls, snapshot: dict) -> "Gate":
         expect(snapshot, cls.KIND)
         gate = cls(snapshot["n_states"], snapshot["n_actions"], alpha=snapshot["alpha"],
-                   gamma=snapshot["gamma"], q_init=snapshot["q_init"])
+                   gamma=snapshot["gamma"], q_init=snapshot["q_init"],
+                   schedule=snapshot.get("schedule", "constant"))   # snapshots before the schedule: constant
         gate.load(snapshot)
         return gate
 

@@ -178,13 +178,35 @@ def test_gate_smdp_q_update_on_a_hand_made_transition():
     assert g.act(2) == 1 and g.act(2, epsilon=1.0, rng=np.random.default_rng(0)) in range(5)
 
 
+def test_visits_schedule_averages_the_targets_then_steps_alpha():
+    g = Gate(2, 2, alpha=0.25, gamma=0.9, schedule="visits")
+    g.Q[:] = 7.0                                  # the first update replaces the initial value
+    for r, want in ((3.0, 3.0), (6.0, 4.5), (0.0, 3.0), (8.0, 4.25)):   # mean of the targets so far
+        g.update(0, 1, r, 1.0, None, True)
+        assert g.Q[0, 1] == pytest.approx(want)
+    # the 5th update would step 1/5 < alpha: the step is alpha from here on
+    g.update(0, 1, 0.25, 1.0, None, True)
+    assert g.Q[0, 1] == pytest.approx(4.25 + 0.25 * (0.25 - 4.25)) and g.visits[0, 1] == 5
+    # a non-terminal backup uses the same step: first update of (1, 0) takes its whole target
+    g.update(1, 0, 0.5, 2.0, 0, False)
+    assert g.Q[1, 0] == pytest.approx(0.5 + 0.81 * g.Q[0].max())
+    back = Gate.from_snapshot(g.export())
+    assert back.schedule == "visits" and back.step_size(5.0) == 0.25 and back.step_size(1.0) == 0.5
+    old = g.export()
+    del old["schedule"]                           # snapshots written before the schedule existed
+    assert Gate.from_snapshot(old).schedule == "constant"
+    with pytest.raises(ValueError, match="schedule"):
+        Gate(2, 2, schedule="harmonic")
+
+
+@pytest.mark.parametrize("schedule", ["constant", "visits"])
 @pytest.mark.parametrize("seed", range(6))
-def test_episode_circulation_equals_per_decision_updates_then_circulate(seed):
+def test_episode_circulation_equals_per_decision_updates_then_circulate(seed, schedule):
     """The sparse episode merge gives the dense path's tables bit for bit: players that decide
     several times, revisit an entry, back up through their own earlier update, share entries."""
     rng = np.random.default_rng(seed)
     n_states, players = 8, ["p0", "p1", "p2", "p3", "p4"]
-    start = Gate(n_states, 5, alpha=0.3, gamma=0.9)
+    start = Gate(n_states, 5, alpha=0.3 if schedule == "constant" else 0.05, gamma=0.9, schedule=schedule)
     start.Q[:] = rng.normal(size=start.Q.shape)
     start.visits[:] = rng.integers(0, 5, size=start.visits.shape)
     for episode in range(20):

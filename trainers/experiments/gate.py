@@ -151,7 +151,11 @@ class GateAlgoConfig(AlgoConfig):
     estimators: bool = Field(True, description="Receivers' state value estimators in the gate state "
                              "(512 states) or not (32).")
     epsilon: float = Field(0.2, ge=0.0, le=1.0, description="Random-action rate while learning.")
-    alpha: float = Field(0.1, gt=0.0, le=1.0, description="Gate learning rate.")
+    alpha: float = Field(0.1, gt=0.0, le=1.0, description="Gate learning rate (with alpha_schedule "
+                         "'visits': its floor).")
+    alpha_schedule: Literal["constant", "visits"] = Field(
+        "constant", description="Step size of the gate's Q update: 'constant' alpha, or 'visits': "
+        "max(alpha, 1/n) for an entry's n-th update (a sample average; see mas.gate).")
     gamma: float = Field(0.99, ge=0.0, le=1.0, description="Gate discount per second (semi-Markov).")
     q_init: float = Field(0.0, description="Initial gate Q.")
     thresholds: Thresholds = Field(default_factory=Thresholds)
@@ -324,7 +328,7 @@ class GateTeam:
         self.binarizer = Binarizer([t.pass_value] * 4 + [t.shot_value] + [t.receive_value] * n_recv)
         self.agents = list(agents)
         self.gates = {a: Gate(self.binarizer.n_states, len(ACTIONS), alpha=algo.alpha, gamma=algo.gamma,
-                              q_init=algo.q_init) for a in self.agents}
+                              q_init=algo.q_init, schedule=algo.alpha_schedule) for a in self.agents}
         self.team = self.gates[self.agents[0]].export()
 
     def state(self, obs) -> int:
