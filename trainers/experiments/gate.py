@@ -153,7 +153,7 @@ class GateAlgoConfig(AlgoConfig):
     epsilon: float = Field(0.2, ge=0.0, le=1.0, description="Random-action rate while learning.")
     alpha: float = Field(0.1, gt=0.0, le=1.0, description="Gate learning rate (with alpha_schedule "
                          "'visits': its floor).")
-    alpha_schedule: Literal["constant", "visits"] = Field(
+    alpha_schedule: Literal[Gate.SCHEDULES] = Field(  # type: ignore[valid-type]
         "constant", description="Step size of the gate's Q update: 'constant' alpha, or 'visits': "
         "max(alpha, 1/n) for an entry's n-th update (a sample average; see mas.gate).")
     gamma: float = Field(0.99, ge=0.0, le=1.0, description="Gate discount per second (semi-Markov).")
