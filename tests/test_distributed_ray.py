@@ -21,7 +21,7 @@ from trainers.distributed.learner import runtime_env  # noqa: E402
 from trainers.registry import RunContext  # noqa: E402
 from trainers.run_dir import MetricsLogger, make_run_dir  # noqa: E402
 
-from tests.test_distributed import CFG, TINY, records, same  # noqa: E402
+from tests.test_distributed import CFG, ROOT, TINY, records, same  # noqa: E402
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -48,6 +48,31 @@ def train(run: Path, trials: int, options: Options, extra=()) -> tuple[dict, Log
     make_run_dir(config, run)
     with Logger(run, tensorboard=False) as logger:
         return run_distributed(config, RunContext(run, logger), options), logger
+
+
+def _scaling_benchmark():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("scaling", ROOT / "benchmarks" / "scaling.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_scaling_benchmarks_in_process_baseline_plays_the_ray_runs_trials():
+    """benchmarks/scaling.py divides episodes/s of 2 Ray workers by those of its in-process replica of
+    their schedule: that is a ratio of the same work only if the replica plays the same trials."""
+    scaling = _scaling_benchmark()
+    cfg, trials, batch = Path(CFG), 15, 3
+    replica = scaling.train_in_process(cfg, trials, batch, sets=TINY)
+    two = scaling.train(cfg, trials, Options(workers=2, batch=batch, max_staleness=batch, checkpoint_every=0),
+                        sets=TINY)
+    strip = lambda recs: [{k: v for k, v in rec.items() if k != "wall_s"} for rec in recs]  # noqa: E731
+    assert [r["trial"] for r in replica["records"]] == list(range(trials))
+    assert strip(replica["records"]) == strip(two["records"])
+    assert max(r["passer_0"]["n_modules"] for r in replica["records"]) == 2  # module assignment replayed too
+    # a replica at another staleness plays other episodes (the comparison would fail if it ignored the lag)
+    assert strip(scaling.train_in_process(cfg, trials, 1, sets=TINY)["records"]) != strip(replica["records"])
 
 
 def test_worker_count_does_not_change_the_result(tmp_path):
