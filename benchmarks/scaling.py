@@ -127,12 +127,20 @@ def train_in_process(config_path: Path, trials: int, batch: int, seed: int = 0, 
 
 def two_processes(config_path: Path, trials: int, batch: int) -> dict:
     """This machine's ceiling for 2 workers: two independent ``train_in_process`` replicas at once, in two
-    processes (no Ray, nothing shared); the combined episodes/s over the span from the first start to the
-    last end (system-wide monotonic clock), as an ``in-process`` result."""
-    from concurrent.futures import ProcessPoolExecutor
+    fresh processes (this script with ``--replica``; no Ray, nothing shared); the combined episodes/s over
+    the span from the first start to the last end (system-wide monotonic clock), as an ``in-process``
+    result."""
+    import subprocess
 
-    with ProcessPoolExecutor(2) as pool:
-        outs = list(pool.map(train_in_process, [config_path] * 2, [trials] * 2, [batch] * 2))
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--replica", str(config_path), "--trials", str(trials),
+           "--batch", str(batch)]
+    children = [subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True) for _ in range(2)]
+    outs = []
+    for child in children:
+        stdout, _ = child.communicate()
+        if child.returncode != 0:
+            raise SystemExit(f"scaling: a --replica process failed ({child.returncode})")
+        outs.append(json.loads(stdout.strip().splitlines()[-1]))
     total_s = max(o["span"][1] for o in outs) - min(o["span"][0] for o in outs)
     return {"mode": "in-process", "trials": 2 * trials, "total_s": total_s, "frames": outs[0]["frames"] * 2}
 
@@ -299,7 +307,12 @@ def main(argv=None) -> dict:
     ap.add_argument("--config", action="append", type=Path, metavar="C",
                     help="experiment config (repeatable; default: the Fig. 7 multi-module and the 5-on-4 gate)")
     ap.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
+    ap.add_argument("--replica", type=Path, metavar="C", help=argparse.SUPPRESS)  # two_processes' children
     args = ap.parse_args(argv)
+    if args.replica is not None:
+        out = train_in_process(args.replica.resolve(), args.trials, args.batch)
+        print(json.dumps({"span": out["span"], "frames": out["frames"]}))
+        return out
 
     import ray
 
