@@ -25,6 +25,12 @@
 #   selected for 1500 transitions (~60 trials) so that it can compete with the old one.
 # - at most 2 modules: with 4 (and window 20), a third module was assigned at the onset of
 #   stage 3.
+# - selection hard (the schema default, the paper's: the best-predicting module acts and learns).
+#   Without the schedule the second module is rarely selected: in stage 3 it is a trial's
+#   most-selected module in 10-19 of 250 trials (seeds 0-2); the first module learns both sides
+#   (the interceptor's bearing is in the state). Soft selection (MOSAIC; --set
+#   algo.learners.passer_0.selection=soft) gave a stage-3 mean of 49.5 +- 13.0 % against 46.5 +- 11.0 %
+#   with hard (6 seeds, mas reproduce fig7).
 experiment: multi_noschedule
 seed: 0
 trials: 750

@@ -25,6 +25,12 @@
 #   selected for 1500 transitions (~60 trials) so that it can compete with the old one.
 # - at most 2 modules: with 4 (and window 20), a third module was assigned at the onset of
 #   stage 3.
+# - selection hard (the schema default, the paper's: the best-predicting module acts and learns).
+#   In stage 3 the most-selected module of a trial belongs to the other side in 7-48 % of trials
+#   (seeds 0-2), and those trials succeed 11-50 % of the time, against 52-77 % with the side's own
+#   module. Soft selection (MOSAIC: act on the responsibility-mixed Q, train every module by its
+#   responsibility; --set algo.learners.passer_0.selection=soft) gave the multi-module schedule
+#   curve a stage-3 mean of 57.5 +- 8.6 % against 48.3 +- 18.4 % (6 seeds, mas reproduce fig7).
 experiment: multi_schedule
 seed: 0
 trials: 750
