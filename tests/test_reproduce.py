@@ -27,6 +27,10 @@ def test_fig7_tiny(tmp_path):
         for seed in (0, 1):
             run = out / "runs" / f"{name}__seed{seed}"
             assert (run / "tables.mas").is_file() and len((run / "metrics.jsonl").read_text().splitlines()) == 9
+        sel = data["stage3_selection"]   # stage 3 = trials 7-9
+        assert len(sel["per_seed"]) == 2 and 0.0 <= sel["own_share"] <= 1.0
+        if name.startswith("mono"):
+            assert sel["own_share"] == 1.0 and sel["specialised_seeds"] == 0 and sel["success_other"] is None
     assert isinstance(res["checks"], dict) and all(isinstance(v, bool) for v in res["checks"].values())
     assert (out / "fig7.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     md = (out / "fig7.md").read_text()
@@ -37,6 +41,24 @@ def test_fig7_tiny(tmp_path):
           "--set", "game.options.schedule_stage=3", *QUICK])
     assert (out / "runs" / "multi_schedule__seed0" / "metrics.jsonl").stat().st_mtime_ns == stamp
     assert json.loads((out / "results.json").read_text())["configs"] == res["configs"]
+
+
+def test_fig7_module_choice_against_the_side_on_hand_made_records():
+    from trainers.reproduce.fig7 import selection_stats
+
+    def rec(side, module, outcome):
+        return {"side": side, "outcome": outcome, "passer_0": {"module": module}}
+
+    early = [rec("right", 1, "success")] * 5          # before stage 3: not counted
+    stage3 = ([rec("left", 1, "success")] * 3 + [rec("left", 0, "failure")] +
+              [rec("right", 0, "success")] * 2 + [rec("right", 0, "failure"), rec("right", 1, "success")])
+    st = selection_stats(early + stage3, len(early))
+    assert st["own_module"] == {"left": 1, "right": 0} and st["specialised"]
+    assert st["own_share"] == 6 / 8 and st["success_own"] == 5 / 6 and st["success_other"] == 0.5
+    # one module for both sides (a tie goes to the lower index): not specialised
+    st = selection_stats([rec("left", 0, "failure"), rec("left", 1, "success"), rec("right", 0, "success")], 0)
+    assert st["own_module"] == {"left": 0, "right": 0} and not st["specialised"] and st["own_share"] == 2 / 3
+    assert selection_stats(early, len(early)) is None and selection_stats([{"outcome": "draw"}], 0) is None
 
 
 def test_table1_tiny(tmp_path):

@@ -15,6 +15,14 @@ Runs ``configs/pass3on1_{multi,mono}_{schedule,noschedule}.yaml`` for seeds 0..K
 the paper's qualitative result). Stage means: ``stage1_end`` = success rate of the last 50 trials
 of stage 1; ``stage2_mean`` / ``stage3_mean`` = fraction of successes over the stage's trials;
 ``stage2_end`` = rate of the last 50 trials of stage 2.
+
+Each config also gets ``stage3_selection`` (:func:`selection_stats`, per seed and the mean over seeds):
+how the gate's choice met the interceptor's side in stage 3. A trial's module is the one its
+transitions selected most; a side's own module is the module most of that side's stage-3 trials
+played. ``own_share``: the share of stage-3 trials played by their side's own module;
+``specialised``: whether the two sides' own modules differ; ``success_own`` / ``success_other``: the
+success rate of the trials played by their side's own module / by another one (None without such
+trials). A monolithic learner has own share 1 and is not specialised.
 """
 
 from __future__ import annotations
@@ -50,6 +58,33 @@ def stage_stats(outs: list[str], stage: int) -> dict[str, float]:
             "stage3_mean": float(s[b2:].mean()) if len(s) > b2 else float("nan")}
 
 
+def selection_stats(recs: list[dict], start: int, agent: str = "passer_0") -> dict | None:
+    """Module choice against the interceptor's side over the trials from ``start`` that record a side
+    (see the module docstring); None when there are none."""
+    trials = [(r["side"], r[agent]["module"], r["outcome"] == "success") for r in recs[start:] if "side" in r]
+    if not trials:
+        return None
+    own = {}
+    for side in sorted({t[0] for t in trials}):
+        modules = [m for sd, m, _ in trials if sd == side]
+        own[side] = max(sorted(set(modules)), key=modules.count)   # ties to the lower module index
+    hits = [ok for side, m, ok in trials if m == own[side]]
+    misses = [ok for side, m, ok in trials if m != own[side]]
+    rate = lambda xs: sum(xs) / len(xs) if xs else None  # noqa: E731
+    return {"own_module": own, "own_share": len(hits) / len(trials), "specialised": len(set(own.values())) > 1,
+            "success_own": rate(hits), "success_other": rate(misses)}
+
+
+def _mean_selection(per_seed: list) -> dict | None:
+    seeds = [s for s in per_seed if s is not None]
+    if not seeds:
+        return None
+    mean = lambda k: (float(np.mean([s[k] for s in seeds if s[k] is not None]))  # noqa: E731
+                      if any(s[k] is not None for s in seeds) else None)
+    return {"own_share": mean("own_share"), "specialised_seeds": sum(s["specialised"] for s in seeds),
+            "success_own": mean("success_own"), "success_other": mean("success_other"), "per_seed": per_seed}
+
+
 def run(out: Path, *, seeds: int, workers: int | None, overrides: list[str]) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     jobs = [(str(config_path(n)), overrides, seed, str(out / "runs" / f"{n}__seed{seed}"))
@@ -60,18 +95,20 @@ def run(out: Path, *, seeds: int, workers: int | None, overrides: list[str]) -> 
     results = {"figure": "fig7", "window": WINDOW, "stage_boundaries": [stage, 2 * stage],
                "trials": first.trials, "configs": {}}
     for n in NAMES:
-        curves, stats, modules = [], [], []
+        curves, stats, modules, selection = [], [], [], []
         for seed in range(seeds):
             recs = records(out / "runs" / f"{n}__seed{seed}")
             outs = [r["outcome"] for r in recs]
             curves.append([round(v, 4) for v in rate_curve(outs, WINDOW)])
             stats.append(stage_stats(outs, stage))
             modules.append(recs[-1].get("passer_0", {}).get("n_modules"))
+            selection.append(selection_stats(recs, 2 * stage))
         mean = {k: float(np.mean([s[k] for s in stats])) for k in stats[0]}
         sd = {k: float(np.std([s[k] for s in stats])) for k in stats[0]}
         results["configs"][n] = {"config": str(config_path(n).relative_to(ROOT)), "seeds": list(range(seeds)),
                                  "success_rate": curves, "stages": mean, "stages_sd": sd,
-                                 "stages_per_seed": stats, "n_modules": modules}
+                                 "stages_per_seed": stats, "n_modules": modules,
+                                 "stage3_selection": _mean_selection(selection)}
     results["checks"] = checks({n: results["configs"][n]["stages"] for n in NAMES})
     write_json(out / "results.json", results)
     plot(results, out / "fig7.png")
@@ -139,6 +176,16 @@ def markdown(results: dict) -> str:
         cell = lambda k: f"{100 * m[k]:.1f} ± {100 * s[k]:.1f}"  # noqa: E731
         lines.append(f"| {LABELS[n]} | {PAPER[n]} | {cell('stage1_end')} | {cell('stage2_mean')} | "
                      f"{cell('stage2_end')} | {cell('stage3_mean')} | {data['n_modules']} |")
+    pct = lambda v: "-" if v is None else f"{100 * v:.1f}"  # noqa: E731
+    lines += ["", "Module choice in stage 3 against the interceptor's side (mean over seeds, %; a trial's "
+              "module: the one it selected most; a side's own module: the one most of its trials played):", "",
+              "| configuration | trials on the side's own module | seeds whose sides have different modules | "
+              "success on the own module | success on another |", "|---|---|---|---|---|"]
+    for n, data in results["configs"].items():
+        sel = data.get("stage3_selection")
+        if sel is not None:
+            lines.append(f"| {LABELS[n]} | {pct(sel['own_share'])} | {sel['specialised_seeds']} of "
+                         f"{len(data['seeds'])} | {pct(sel['success_own'])} | {pct(sel['success_other'])} |")
     lines += ["", "Shape checks (means over seeds):", ""]
     lines += [f"- {k}: {'yes' if v else 'NO'}" for k, v in results["checks"].items()]
     return "\n".join(lines) + "\n"
