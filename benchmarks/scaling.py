@@ -59,13 +59,10 @@ def load(config_path: Path, trials: int, seed: int = 0, sets=()):
     return load_config(config_path, sets)
 
 
-def records(run_dir: Path) -> list[dict]:
-    return [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
-
-
 def train(config_path: Path, trials: int, options, seed: int = 0, sets=()) -> dict:
     from trainers.distributed import run
     from trainers.registry import RunContext
+    from trainers.reproduce.common import records
     from trainers.run_dir import MetricsLogger, make_run_dir
 
     config = load(config_path, trials, seed, sets)
@@ -90,6 +87,7 @@ def train_in_process(config_path: Path, trials: int, batch: int, seed: int = 0, 
     from trainers.distributed import Options
     from trainers.distributed.program import program_for
     from trainers.distributed.workers import Worker
+    from trainers.reproduce.common import records
     from trainers.run_dir import MetricsLogger, make_run_dir
 
     config = load(config_path, trials, seed, sets)
