@@ -19,10 +19,13 @@
 #   the other side too and took over both). A transition is unexplained when the selected
 #   module's geometric-mean predictive likelihood over the window is < 0.002, novel (s, a)
 #   included (min_visits 0: with the interceptor's side visible in the state, a new side shows
-#   up mostly as novel states); 10 unexplained in a row assign a new module (a mature stage-1
-#   module's longest run was 6, at the onset of stage 2 12); only once every module has learned
-#   4000 transitions (~150 trials: before that novelty is everywhere); the new module stays
-#   selected for 1500 transitions (~60 trials) so that it can compete with the old one.
+#   up mostly as novel states); 25 unexplained among the last 50 transitions assign a new
+#   module (patience 25, patience_window 50: a count, not a run; 10 in a row also fired on the
+#   sporadic runs of novel states of a stage-1 module still exploring, and assigned the second
+#   module before the side switch, at trials 145-239, in 12 of 20 seeds of multi + schedule;
+#   25 of 50 assigned it at trials 250-256 in 19 of 20, once at 211); only once every module has
+#   learned 4000 transitions (~150 trials: before that novelty is everywhere); the new module
+#   stays selected for 1500 transitions (~60 trials) so that it can compete with the old one.
 # - at most 2 modules: with 4 (and window 20), a third module was assigned at the onset of
 #   stage 3.
 experiment: mono_schedule
@@ -42,7 +45,8 @@ algo:
       max_modules: 1            # monolithic: one module for both interceptor policies
       window: 5
       spawn_threshold: 0.002
-      patience: 10
+      patience: 25
+      patience_window: 50
       min_experience: 4000
       min_visits: 0
       spawn_lock: 1500

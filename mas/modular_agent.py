@@ -11,12 +11,15 @@ Module assignment rule (a new module for a new situation).  The window *fit* of 
 module is its mean predictive log-likelihood over the window entries whose (s,a) it had visited at
 least ``min_visits`` times (at least half the window must be such entries, else there is no
 verdict).  A transition is *unexplained* when fit < log(spawn_threshold), i.e. the geometric-mean
-probability the best module gives to what happened is below ``spawn_threshold``.  After
-``patience`` consecutive unexplained transitions a new module is created, trained on exactly those
-transitions (they were held back from the old module, so it is not contaminated by the new
-regime) and selected for the next ``spawn_lock`` transitions so it can gather experience before it
-must compete.  A streak broken by an explained transition releases the held transitions to the
-selected module.  Spawning is allowed only while ``n_modules < max_modules``, no restriction is
+probability the best module gives to what happened is below ``spawn_threshold``.  Once
+``patience`` of the last ``patience_window`` transitions were unexplained (by default the window is
+``patience``: that many in a row) a new module is created, trained on the current run of unexplained
+transitions (they were held back from the old module, so it is not contaminated by the new regime)
+and selected for the next ``spawn_lock`` transitions so it can gather experience before it must
+compete.  An explained transition releases the held ones to the selected module; with a longer
+``patience_window`` the earlier unexplained ones still count.  A count over a window tells a regime
+change (nearly every transition unexplained, with the odd explained one between) from the sporadic
+runs of novel states of a module still exploring, which a strict run length confuses with it.  Spawning is allowed only while ``n_modules < max_modules``, no restriction is
 active, and *every* existing module has learned at least ``min_experience`` transitions: early in
 learning all models predict badly, and the paper (§2.5) shows that assigning modules then yields
 inconsistent selection.  A monolithic agent is ``max_modules=1``.
@@ -59,7 +62,8 @@ class ModularAgent:
     def __init__(self, n_states: int, n_actions: int, max_modules: int = 1, window: int = 10, *,
                  selection: str = "hard", temperature: float = 1.0, spawn_threshold: float = 0.1,
                  patience: int = 10, min_experience: float = 100.0, min_visits: float = 2.0,
-                 spawn_lock: int | None = None, soft_min_weight: float = 0.01, **module_kwargs):
+                 spawn_lock: int | None = None, soft_min_weight: float = 0.01, patience_window: int | None = None,
+                 **module_kwargs):
         if selection not in ("hard", "soft"):
             raise ValueError(f"selection must be 'hard' or 'soft', got {selection!r}")
         if max_modules < 1 or patience < 1 or not temperature > 0 or not 0 < spawn_threshold < 1:
@@ -67,13 +71,17 @@ class ModularAgent:
         self.n_states, self.n_actions = int(n_states), int(n_actions)
         self.max_modules, self.selection, self.temperature = int(max_modules), selection, float(temperature)
         self.spawn_threshold, self.patience = float(spawn_threshold), int(patience)
+        self.patience_window = int(patience if patience_window is None else patience_window)
+        if self.patience_window < self.patience:
+            raise ValueError(f"patience_window ({self.patience_window}) must be >= patience ({self.patience})")
         self.min_experience, self.min_visits = float(min_experience), float(min_visits)
         self.spawn_lock = int(window if spawn_lock is None else spawn_lock)
         self.soft_min_weight = float(soft_min_weight)
         self.module_kwargs = dict(module_kwargs)
         self._config = dict(max_modules=self.max_modules, window=int(window), selection=selection,
                             temperature=self.temperature, spawn_threshold=self.spawn_threshold,
-                            patience=self.patience, min_experience=self.min_experience,
+                            patience=self.patience, patience_window=self.patience_window,
+                            min_experience=self.min_experience,
                             min_visits=self.min_visits, spawn_lock=self.spawn_lock,
                             soft_min_weight=self.soft_min_weight, **self.module_kwargs)
         self._log_threshold = math.log(self.spawn_threshold)
@@ -84,6 +92,7 @@ class ModularAgent:
         self.selected, self.allowed, self.learning = 0, None, True
         self.assign_modules = True
         self.streak, self.lock, self.steps = 0, 0, 0
+        self._unexplained: list[int] = []         # steps of the unexplained transitions within patience_window
         self.spawn_steps: list[int] = []          # step counts at which modules were assigned
         self.last_prediction_error = math.nan     # 1 - P(s'|s,a) under the module that acted
         self.resp = [1.0]
@@ -275,7 +284,9 @@ class ModularAgent:
             if fit is not None and fit < self._log_threshold:
                 self.streak += 1
                 self._pending.append(t)
-                if self.streak >= self.patience:
+                first = self.steps - self.patience_window      # the steps of the window: first + 1 .. steps
+                self._unexplained = [k for k in self._unexplained if k > first] + [self.steps]
+                if len(self._unexplained) >= self.patience:
                     self._spawn()
                 return
         self.streak = 0
@@ -300,7 +311,7 @@ class ModularAgent:
         k = len(self.modules) - 1
         self._window.rescore(k, module, self.min_visits)
         self.selected, self.resp = k, [0.0] * k + [1.0]
-        self.lock, self.streak, self._pending = self.spawn_lock, 0, []
+        self.lock, self.streak, self._pending, self._unexplained = self.spawn_lock, 0, [], []
         self.spawn_steps.append(self.steps)
 
     # ------------------------------------------------------------- control
@@ -330,6 +341,7 @@ class ModularAgent:
         state = {k: getattr(self, k) for k in _STATE}
         state["spawn_steps"], state["resp"] = list(self.spawn_steps), list(self.resp)
         state["allowed"] = None if self.allowed is None else list(self.allowed)
+        state["unexplained"] = list(self._unexplained)
         return {"kind": self.KIND, "n_states": self.n_states, "n_actions": self.n_actions,
                 "config": dict(self._config), "modules": [m.export() for m in self.modules],
                 "window": self._window.export(), "state": state,
@@ -343,6 +355,9 @@ class ModularAgent:
         agent._window.load(snap["window"])
         for k in _STATE:
             setattr(agent, k, snap["state"][k])
+        # snapshots from before patience_window: the unexplained steps were the current streak
+        agent._unexplained = [int(k) for k in snap["state"].get(
+            "unexplained", range(agent.steps - agent.streak, agent.steps))]
         agent._pending = [Transition(int(s), int(a), float(r), int(s2), float(tau), bool(d))
                           for s, a, r, s2, tau, d in snap["pending"]]
         if not len(agent._window.scores()) == len(agent.modules) == len(agent.resp):

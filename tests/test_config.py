@@ -60,6 +60,11 @@ def test_bad_key_or_value_names_the_key(override, message):
     assert error_of(overrides=[override]).startswith(message)
 
 
+def test_learner_settings_that_contradict_each_other_are_named():
+    message = error_of(CONFIGS / "pass3on1_multi_schedule.yaml", ["algo.learners.passer_0.patience_window=3"])
+    assert message.startswith("algo.learners.passer_0: Value error, patience_window (3) must be >= patience (25)")
+
+
 def test_unknown_key_in_the_file_is_named(tmp_path):
     path = tmp_path / "c.yaml"
     path.write_text(PASS.read_text().replace("trials: 100", "trials: 100\ntrails: 3"))

@@ -33,9 +33,10 @@ def two_module_agent(rng, **kw):
     return agent
 
 
-def test_stationary_data_keeps_one_module_then_switch_assigns_a_second():
+@pytest.mark.parametrize("patience_window", [None, 2 * PATIENCE])
+def test_stationary_data_keeps_one_module_then_switch_assigns_a_second(patience_window):
     rng = np.random.default_rng(0)
-    agent = make_agent()
+    agent = make_agent(patience_window=patience_window)
     feed(agent, LEFT, 3000, rng)
     assert agent.n_modules == 1 and agent.spawn_steps == []
     assert agent.reliabilities()[0] > 0.5
@@ -73,6 +74,51 @@ def test_selection_switches_to_the_module_that_generated_the_data():
     # the window log-likelihood of the generating module is far higher
     scores = agent.scores()
     assert scores[1] - scores[0] > 20
+
+
+def scripted_fits(agent, verdicts: str):
+    """Make the window fit of every transition follow ``verdicts`` ("U" unexplained, "E" explained), on
+    the Python step (the compiled one computes the fit itself; the equality tests below cover it)."""
+    agent.compiled = False
+    fits = iter(verdicts)
+    agent._window.fit = lambda k, min_known: -math.inf if next(fits) == "U" else 0.0
+
+
+def test_patience_counts_unexplained_transitions_within_its_window():
+    """patience 4: in a row by default; of the last 6 with patience_window 6. Runs of two unexplained
+    transitions never assign a module in a row, but their count within 6 steps does, at the 4th; the
+    new module learns the current run (steps 3, 4), the old one every explained transition and the
+    released run (0, 1)."""
+    verdicts = "UUEUUEUU"
+    rng = np.random.default_rng(4)
+    data = list(LEFT.transitions(len(verdicts), rng))
+    for window, spawns in ((None, []), (6, [4])):
+        agent = ModularAgent(S, A, max_modules=2, window=WINDOW, patience=4, patience_window=window,
+                             min_experience=0)
+        scripted_fits(agent, verdicts)
+        for t in data[:5]:
+            agent.observe(*t)
+        assert agent.spawn_steps == spawns
+        if spawns:
+            assert agent.n_modules == 2 and agent.selected == 1
+            assert agent.modules[1].experience == 2 and agent.modules[0].experience == 3
+        else:
+            assert agent.n_modules == 1 and agent.streak == 2 and agent.modules[0].experience == 3
+
+
+def test_unexplained_transitions_out_of_the_window_no_longer_count():
+    agent = ModularAgent(S, A, max_modules=2, window=WINDOW, patience=3, patience_window=4, min_experience=0)
+    scripted_fits(agent, "UUEEUUEEUU")       # never 3 within 4 steps
+    for t in LEFT.transitions(10, np.random.default_rng(5)):
+        agent.observe(*t)
+    assert agent.n_modules == 1 and agent._unexplained == [8, 9]
+    back = ModularAgent.from_snapshot(agent.export())   # the count survives a snapshot round trip
+    assert back._unexplained == [8, 9] and back.patience_window == 4
+
+
+def test_patience_window_shorter_than_patience_is_refused():
+    with pytest.raises(ValueError, match="patience_window"):
+        ModularAgent(S, A, patience=5, patience_window=4)
 
 
 def test_no_module_before_enough_experience():
@@ -199,7 +245,8 @@ def test_window_fit_uses_known_entries_only():
 def _state(agent):
     """Everything observe touches, bit for bit (tables, window, gate state)."""
     out = [agent.selected, agent.lock, agent.streak, agent.steps, list(agent.spawn_steps), list(agent.resp),
-           [tuple(t) for t in agent._pending], agent.n_modules, repr(agent.last_prediction_error)]
+           [tuple(t) for t in agent._pending], agent.n_modules, repr(agent.last_prediction_error),
+           list(agent._unexplained)]
     w = agent._window
     out += [w.transitions, w.scores(), w.export()["known"]]
     for m in agent.modules:
@@ -224,9 +271,9 @@ def _compiled_vs_python_data(done_p, rng):
     return data, events
 
 
-def _pair(n=2):
+def _pair(n=2, patience_window=None):
     agents = [ModularAgent(2 * S, A, max_modules=3, min_experience=100, window=WINDOW, patience=PATIENCE,
-                           gamma=0.9) for _ in range(n)]
+                           patience_window=patience_window, gamma=0.9) for _ in range(n)]
     agents[-1].compiled = False
     return agents
 
@@ -240,13 +287,14 @@ def _apply(agents, event):
             agent.restrict(arg)
 
 
+@pytest.mark.parametrize("patience_window", [None, 2 * PATIENCE])
 @pytest.mark.parametrize("done_p", [0.0, 0.05])
-def test_compiled_observe_equals_the_python_step(done_p):
+def test_compiled_observe_equals_the_python_step(done_p, patience_window):
     """Hard selection's one-call step (mas._agent_kernel) against the Python step: every table, the
     window and the gate state agree bit for bit after every transition."""
     rng = np.random.default_rng(3)
     data, events = _compiled_vs_python_data(done_p, rng)
-    fast, slow = _pair()
+    fast, slow = _pair(patience_window=patience_window)
     ties = 0
     for k, t in enumerate(data):
         if k in events:
@@ -258,13 +306,14 @@ def test_compiled_observe_equals_the_python_step(done_p):
     assert ties > 50                                    # the tie rule (keep the current module) was exercised
 
 
+@pytest.mark.parametrize("patience_window", [None, 2 * PATIENCE])
 @pytest.mark.parametrize("done_p", [0.0, 0.05])
-def test_observe_many_equals_observing_one_by_one(done_p):
+def test_observe_many_equals_observing_one_by_one(done_p, patience_window):
     """observe_many (whole sequences in compiled calls, back to Python for assignment and growth) against
     the Python step, in chunks of random length ("episodes"), events between chunks."""
     rng = np.random.default_rng(4)
     data, events = _compiled_vs_python_data(done_p, rng)
-    fast, slow = _pair()
+    fast, slow = _pair(patience_window=patience_window)
     cuts = sorted(set(rng.integers(1, len(data), size=120).tolist()) | set(events) | {len(data)})
     start = 0
     for stop in cuts:

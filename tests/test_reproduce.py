@@ -27,6 +27,7 @@ def test_fig7_tiny(tmp_path):
         for seed in (0, 1):
             run = out / "runs" / f"{name}__seed{seed}"
             assert (run / "tables.mas").is_file() and len((run / "metrics.jsonl").read_text().splitlines()) == 9
+        assert len(data["assigned_at"]) == 2 and (name.startswith("multi") or data["assigned_at"] == [[], []])
         sel = data["stage3_selection"]   # stage 3 = trials 7-9
         assert len(sel["per_seed"]) == 2 and 0.0 <= sel["own_share"] <= 1.0
         if name.startswith("mono"):
@@ -59,6 +60,14 @@ def test_fig7_module_choice_against_the_side_on_hand_made_records():
     st = selection_stats([rec("left", 0, "failure"), rec("left", 1, "success"), rec("right", 0, "success")], 0)
     assert st["own_module"] == {"left": 0, "right": 0} and not st["specialised"] and st["own_share"] == 2 / 3
     assert selection_stats(early, len(early)) is None and selection_stats([{"outcome": "draw"}], 0) is None
+
+
+def test_fig7_assignment_trials_on_hand_made_records():
+    from trainers.reproduce.fig7 import assignment_trials
+
+    recs = [{"trial": k, "passer_0": {"n_modules": n}} for k, n in enumerate([1, 1, 2, 2, 2, 4, 4])]
+    assert assignment_trials(recs) == [2, 5, 5]          # two modules assigned within trial 5
+    assert assignment_trials([{"trial": 0, "outcome": "draw"}]) == []
 
 
 def test_table1_tiny(tmp_path):

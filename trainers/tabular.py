@@ -52,7 +52,10 @@ class LearnerConfig(StrictModel):
     temperature: float = Field(1.0, gt=0, description="Soft selection temperature.")
     spawn_threshold: float = Field(0.1, gt=0, lt=1, description="A transition is unexplained when the best "
                                    "module's geometric-mean window likelihood is below this.")
-    patience: int = Field(10, ge=1, description="Unexplained transitions in a row before a new module.")
+    patience: int = Field(10, ge=1, description="Unexplained transitions (within patience_window) that "
+                          "assign a new module.")
+    patience_window: Optional[int] = Field(None, ge=1, description="Last transitions over which patience "
+                                           "unexplained ones are counted (default: patience, i.e. in a row).")
     min_experience: float = Field(100.0, ge=0, description="Transitions every module must have learned "
                                   "before a new one may be assigned.")
     spawn_lock: Optional[int] = Field(None, ge=0, description="Transitions a newly assigned module stays "
@@ -79,9 +82,16 @@ class LearnerConfig(StrictModel):
     clear_window_each_episode: bool = Field(False, description="Forget the gate window at each episode "
                                             "start (judge each episode afresh).")
 
+    @model_validator(mode="after")
+    def _window_holds_patience(self):
+        if self.patience_window is not None and self.patience_window < self.patience:
+            raise ValueError(f"patience_window ({self.patience_window}) must be >= patience ({self.patience})")
+        return self
+
     def agent_kwargs(self) -> dict[str, Any]:
         return dict(max_modules=self.max_modules, window=self.window, selection=self.selection,
                     temperature=self.temperature, spawn_threshold=self.spawn_threshold, patience=self.patience,
+                    patience_window=self.patience_window,
                     min_experience=self.min_experience, min_visits=self.min_visits, spawn_lock=self.spawn_lock,
                     gamma=self.gamma,
                     prior=self.prior, q_init=self.q_init, n_backups=self.n_backups)

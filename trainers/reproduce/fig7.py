@@ -23,6 +23,10 @@ played. ``own_share``: the share of stage-3 trials played by their side's own mo
 ``specialised``: whether the two sides' own modules differ; ``success_own`` / ``success_other``: the
 success rate of the trials played by their side's own module / by another one (None without such
 trials). A monolithic learner has own share 1 and is not specialised.
+
+``assigned_at`` (per seed, :func:`assignment_trials`): the trials in which each module after the first
+was assigned; ``fig7.md`` counts the seeds that assigned one before the first side switch (the module
+assignment rule should wait for the regime change).
 """
 
 from __future__ import annotations
@@ -56,6 +60,16 @@ def stage_stats(outs: list[str], stage: int) -> dict[str, float]:
             "stage2_mean": float(s[b1:b2].mean()) if len(s) > b1 else float("nan"),
             "stage2_end": float(s[max(b1, b2 - WINDOW):b2].mean()) if len(s) > b1 else float("nan"),
             "stage3_mean": float(s[b2:].mean()) if len(s) > b2 else float("nan")}
+
+
+def assignment_trials(recs: list[dict], agent: str = "passer_0") -> list[int]:
+    """The trials (0-based) whose record first shows each module after the first: when it was assigned."""
+    out, have = [], 1
+    for r in recs:
+        n = r.get(agent, {}).get("n_modules", 1)
+        out += [r["trial"]] * max(0, n - have)
+        have = max(have, n)
+    return out
 
 
 def selection_stats(recs: list[dict], start: int, agent: str = "passer_0") -> dict | None:
@@ -95,7 +109,7 @@ def run(out: Path, *, seeds: int, workers: int | None, overrides: list[str]) -> 
     results = {"figure": "fig7", "window": WINDOW, "stage_boundaries": [stage, 2 * stage],
                "trials": first.trials, "configs": {}}
     for n in NAMES:
-        curves, stats, modules, selection = [], [], [], []
+        curves, stats, modules, selection, assigned = [], [], [], [], []
         for seed in range(seeds):
             recs = records(out / "runs" / f"{n}__seed{seed}")
             outs = [r["outcome"] for r in recs]
@@ -103,11 +117,12 @@ def run(out: Path, *, seeds: int, workers: int | None, overrides: list[str]) -> 
             stats.append(stage_stats(outs, stage))
             modules.append(recs[-1].get("passer_0", {}).get("n_modules"))
             selection.append(selection_stats(recs, 2 * stage))
+            assigned.append(assignment_trials(recs))
         mean = {k: float(np.mean([s[k] for s in stats])) for k in stats[0]}
         sd = {k: float(np.std([s[k] for s in stats])) for k in stats[0]}
         results["configs"][n] = {"config": str(config_path(n).relative_to(ROOT)), "seeds": list(range(seeds)),
                                  "success_rate": curves, "stages": mean, "stages_sd": sd,
-                                 "stages_per_seed": stats, "n_modules": modules,
+                                 "stages_per_seed": stats, "n_modules": modules, "assigned_at": assigned,
                                  "stage3_selection": _mean_selection(selection)}
     results["checks"] = checks({n: results["configs"][n]["stages"] for n in NAMES})
     write_json(out / "results.json", results)
@@ -186,6 +201,13 @@ def markdown(results: dict) -> str:
         if sel is not None:
             lines.append(f"| {LABELS[n]} | {pct(sel['own_share'])} | {sel['specialised_seeds']} of "
                          f"{len(data['seeds'])} | {pct(sel['success_own'])} | {pct(sel['success_other'])} |")
+    lines += ["", "Module assignment (trials in which a second module was assigned, per seed):", ""]
+    for n, data in results["configs"].items():
+        firsts = [a[0] for a in data.get("assigned_at", []) if a]
+        if n.startswith("multi"):
+            early = sum(t < b1 for t in firsts)
+            lines.append(f"- {LABELS[n]}: {data['assigned_at']}; before the first side switch (trial {b1 + 1}) "
+                         f"in {early} of {len(data['seeds'])} seeds, never in {len(data['seeds']) - len(firsts)}")
     lines += ["", "Shape checks (means over seeds):", ""]
     lines += [f"- {k}: {'yes' if v else 'NO'}" for k, v in results["checks"].items()]
     return "\n".join(lines) + "\n"
