@@ -25,15 +25,18 @@
 #   module before the side switch, at trials 145-239, in 12 of 20 seeds of multi + schedule;
 #   25 of 50 assigned it at trials 250-256 in 19 of 20, once at 211); only once every module has
 #   learned 4000 transitions (~150 trials: before that novelty is everywhere); the new module
-#   stays selected for 1500 transitions (~60 trials) so that it can compete with the old one.
+#   stays selected for 3000 transitions (~115 trials) so that it can compete with the old one
+#   (with 1500 the old module, trained on far more data, won new-side trials back once the lock
+#   ended and learned them, e.g. 67 % of the left side's stage-3 transitions in seed 0; multi +
+#   schedule ended stage 2 at 37.9 % and scored 50.3 % in stage 3, against 53.5 % and 52.3 % with
+#   3000, 20 seeds).
 # - at most 2 modules: with 4 (and window 20), a third module was assigned at the onset of
 #   stage 3.
 # - selection hard (the schema default, the paper's: the best-predicting module acts and learns).
-#   Without the schedule the second module is rarely selected: in stage 3 it is a trial's
-#   most-selected module in 10-19 of 250 trials (seeds 0-2); the first module learns both sides
-#   (the interceptor's bearing is in the state). Soft selection (MOSAIC; --set
-#   algo.learners.passer_0.selection=soft) gave a stage-3 mean of 49.5 +- 13.0 % against 46.5 +- 11.0 %
-#   with hard (6 seeds, mas reproduce fig7).
+#   Without the schedule a second module is assigned in 10 of 20 seeds (at trials 151-291, once
+#   the first has learned 4000 transitions of both sides), and it never becomes one side's module
+#   but in 1 seed: the first module learns both sides (the interceptor's bearing is in the state).
+#   Stage 3, seeds 0-19: 46.2 %, the lowest of the four curves (mas reproduce fig7 --seeds 20).
 experiment: multi_noschedule
 seed: 0
 trials: 750
@@ -54,7 +57,7 @@ algo:
       patience_window: 50
       min_experience: 4000
       min_visits: 0
-      spawn_lock: 1500
+      spawn_lock: 3000
       gamma: 0.7                # per simulated second
       q_init: 0.0
       epsilon: 0.3

@@ -25,15 +25,21 @@
 #   module before the side switch, at trials 145-239, in 12 of 20 seeds of multi + schedule;
 #   25 of 50 assigned it at trials 250-256 in 19 of 20, once at 211); only once every module has
 #   learned 4000 transitions (~150 trials: before that novelty is everywhere); the new module
-#   stays selected for 1500 transitions (~60 trials) so that it can compete with the old one.
+#   stays selected for 3000 transitions (~115 trials) so that it can compete with the old one
+#   (with 1500 the old module, trained on far more data, won new-side trials back once the lock
+#   ended and learned them, e.g. 67 % of the left side's stage-3 transitions in seed 0; multi +
+#   schedule ended stage 2 at 37.9 % and scored 50.3 % in stage 3, against 53.5 % and 52.3 % with
+#   3000, 20 seeds).
 # - at most 2 modules: with 4 (and window 20), a third module was assigned at the onset of
 #   stage 3.
 # - selection hard (the schema default, the paper's: the best-predicting module acts and learns).
-#   In stage 3 the most-selected module of a trial belongs to the other side in 7-48 % of trials
-#   (seeds 0-2), and those trials succeed 11-50 % of the time, against 52-77 % with the side's own
-#   module. Soft selection (MOSAIC: act on the responsibility-mixed Q, train every module by its
-#   responsibility; --set algo.learners.passer_0.selection=soft) gave the multi-module schedule
-#   curve a stage-3 mean of 57.5 +- 8.6 % against 48.3 +- 18.4 % (6 seeds, mas reproduce fig7).
+#   Seeds 0-19, stage 3: 52.3 % (standard error 1.9) against mono + schedule's 48.5 % (3.2). The
+#   most-selected module of a stage-3 trial is the other side's in 18.7 % of trials, which succeed
+#   19.2 % of the time against 60.5 % on the side's own module: the gate often keeps the previous
+#   trial's module into the next one. Soft selection (MOSAIC: act on the responsibility-mixed Q,
+#   train every module by its responsibility; --set algo.learners.passer_0.selection=soft) plays
+#   the own module in 88.7 % and scores 56.3 % (2.3). Clearing the window at each episode start,
+#   or a window of 3 or 10, did not help (with spawn_lock 1500: 49.3, 51.3, 42.4 against 50.3 %).
 experiment: multi_schedule
 seed: 0
 trials: 750
@@ -55,7 +61,7 @@ algo:
       patience_window: 50
       min_experience: 4000
       min_visits: 0
-      spawn_lock: 1500
+      spawn_lock: 3000
       gamma: 0.7                # per simulated second
       q_init: 0.0
       epsilon: 0.3

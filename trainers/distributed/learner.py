@@ -30,18 +30,16 @@ Schedule (deterministic, independent of timing and of how many workers there are
   when it is small (the gate's tables), else through one ``ray.put`` per version (the modular tables,
   megabytes).
 - Defaults (:meth:`Options.schedule`): staleness first, because stale tables slow this kind of
-  learner (a success feeds back into the policy only once it is merged, and the Fig. 7 learner then
-  explores more and assigns its second module too early): from 3 workers on, ``batch = 1`` and
+  learner (a success feeds back into the policy only once it is merged): from 3 workers on, ``batch = 1`` and
   ``max_staleness = workers - 1``, the least that keeps every worker busy (a trial lacks only the
   trials in flight); with 1 or 2 workers ``batch = 8`` and ``max_staleness = (workers - 1) * 8``
   (0 or 8), because a batch's own trials are learned locally and shipping the 3-on-1 tables (~6 ms
   per version) is a good part of a 3-on-1 episode (~12 ms; see ``benchmarks/scaling.py``). ``mas reproduce workers`` (Fig. 7
-  learner, 12 seeds, README): 1, 2 and 4 workers with these defaults within two standard errors of the
-  in-process run, 2 workers the lowest at the end of stage 1 (31.8 % against 46.0 %); in two runs of 6
-  seeds 2 workers fell outside at the end of stage 1 (25.7 % against 57.0 % on 2026-12-17), so their
-  8 trials of staleness cost this learner something in stage 1; 4 workers at batch 2 and staleness 8
-  were clearly worse (second module assigned before the side switch in 6 of 6 seeds, against 7 of 18
-  on 0-2 workers). A given ``--batch`` with no ``--max-staleness`` keeps
+  learner, 12 seeds, README): 1, 2 and 4 workers with these defaults within noise of the in-process run
+  in every stage, 2 workers the lowest at the end of stage 1 (54.5 % against 61.2 %), the second module
+  assigned at the side switch in 11 of 12 seeds on each. (With the earlier, run-length assignment rule,
+  which assigned it too early in about half the seeds, 2 workers fell outside at the end of stage 1 in
+  two 6-seed runs, and 4 workers at batch 2, staleness 8 assigned it early in 6 of 6.) A given ``--batch`` with no ``--max-staleness`` keeps
   every worker busy: ``max_staleness = (workers - 1) * batch``; a given ``--max-staleness`` with no
   ``--batch`` takes the largest batch up to 8 that does, ``max_staleness // (workers - 1)``.
 - Each trial's action noise comes from its own stream (modular: ``trial_rng(seed, k)``, gate:

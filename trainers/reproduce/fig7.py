@@ -205,9 +205,12 @@ def markdown(results: dict) -> str:
     for n, data in results["configs"].items():
         firsts = [a[0] for a in data.get("assigned_at", []) if a]
         if n.startswith("multi"):
-            early = sum(t < b1 for t in firsts)
-            lines.append(f"- {LABELS[n]}: {data['assigned_at']}; before the first side switch (trial {b1 + 1}) "
-                         f"in {early} of {len(data['seeds'])} seeds, never in {len(data['seeds']) - len(firsts)}")
+            never = f"none in {len(data['seeds']) - len(firsts)} of {len(data['seeds'])} seeds"
+            if n.endswith("_noschedule"):
+                lines.append(f"- {LABELS[n]}: {data['assigned_at']}; {never}")
+            else:
+                lines.append(f"- {LABELS[n]}: {data['assigned_at']}; before the side switch (trial {b1 + 1}) in "
+                             f"{sum(t < b1 for t in firsts)} of {len(data['seeds'])} seeds, {never}")
     lines += ["", "Shape checks (means over seeds):", ""]
     lines += [f"- {k}: {'yes' if v else 'NO'}" for k, v in results["checks"].items()]
     return "\n".join(lines) + "\n"
