@@ -35,11 +35,15 @@
 # - selection hard (the schema default, the paper's: the best-predicting module acts and learns).
 #   Seeds 0-19, stage 3: 52.3 % (standard error 1.9) against mono + schedule's 48.5 % (3.2). The
 #   most-selected module of a stage-3 trial is the other side's in 18.7 % of trials, which succeed
-#   19.2 % of the time against 60.5 % on the side's own module: the gate often keeps the previous
-#   trial's module into the next one. Soft selection (MOSAIC: act on the responsibility-mixed Q,
-#   train every module by its responsibility; --set algo.learners.passer_0.selection=soft) plays
-#   the own module in 88.7 % and scores 56.3 % (2.3). Clearing the window at each episode start,
-#   or a window of 3 or 10, did not help (with spawn_lock 1500: 49.3, 51.3, 42.4 against 50.3 %).
+#   19.2 % of the time against 60.5 % on the side's own module. The gate keeps the previous trial's
+#   module into the next: the first three transitions of a trial are predicted alike by both
+#   modules (the own one better in 40-63 % of them, seeds 0-3), so 38-57 % of stage-3 trials start
+#   on the other side's module; they succeed 41 % of the time against 58 % (means over the 8
+#   side-seed pairs). Soft selection (MOSAIC: act on the responsibility-mixed Q, train every
+#   module by its responsibility; --set algo.learners.passer_0.selection=soft) plays the own
+#   module in 88.7 % of stage-3 trials and scores 56.3 % (2.3). Clearing the window at each episode
+#   start, or a window of 3 or 10, did not help (with spawn_lock 1500: 49.3, 51.3, 42.4 against
+#   50.3 %).
 experiment: multi_schedule
 seed: 0
 trials: 750
