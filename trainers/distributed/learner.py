@@ -37,7 +37,7 @@ Schedule (deterministic, independent of timing and of how many workers there are
   per version) is a good part of a 3-on-1 episode (~12 ms; see ``benchmarks/scaling.py``). ``mas reproduce workers`` (Fig. 7
   learner, 12 seeds, README): 1, 2 and 4 workers with these defaults within noise of the in-process run
   in every stage, 2 workers the lowest at the end of stage 1 (54.5 % against 61.2 %), the second module
-  assigned at the side switch in 11 of 12 seeds on each. (With the earlier, run-length assignment rule,
+  assigned at the side switch in 11 or 12 of 12 seeds on each. (With the earlier, run-length assignment rule,
   which assigned it too early in about half the seeds, 2 workers fell outside at the end of stage 1 in
   two 6-seed runs, and 4 workers at batch 2, staleness 8 assigned it early in 6 of 6.) A given ``--batch`` with no ``--max-staleness`` keeps
   every worker busy: ``max_staleness = (workers - 1) * batch``; a given ``--max-staleness`` with no
