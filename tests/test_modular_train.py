@@ -70,3 +70,27 @@ def test_shipped_configs_validate(name):
     else:
         assert config.trials == 1500 and config.game.options["interceptor"] == "learning"
         assert {n: c.max_modules for n, c in config.algo.learners.items()} == {"passer_0": 2, "interceptor_0": 2}
+
+
+def test_fig7_multi_schedule_assigns_its_second_module_at_the_side_switch():
+    """The shipped Fig. 7 learner against the real schedule (side switch after trial 250): the second
+    module comes with the switch, not while the first still explores. Seeds 8-11 assigned it at trials
+    145-184 with the earlier run-length rule (10 unexplained in a row), at 251-252 with the configs'
+    25 of the last 50; one seed may go astray (seeds are chaotic), not the majority."""
+    from trainers.config import load_config
+    from trainers.games import make_env
+    from trainers.tabular import TabularTeam, episode_seed
+
+    on_time = 0
+    for seed in (8, 9, 10, 11):
+        config = load_config(FIG7, [f"seed={seed}"])
+        env = make_env(config.game)
+        team = TabularTeam(env, config.algo.learners, config.seed)
+        agent = team.agents["passer_0"]
+        trial = 0
+        while agent.n_modules == 1 and trial < 262:
+            team.play_episode(env, episode_seed(seed, trial), options={"trial": trial})
+            trial += 1
+        env.close()
+        on_time += agent.n_modules == 2 and 250 <= trial - 1 <= 261
+    assert on_time >= 3
