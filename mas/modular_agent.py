@@ -19,10 +19,10 @@ and selected for the next ``spawn_lock`` transitions so it can gather experience
 compete.  An explained transition releases the held ones to the selected module; with a longer
 ``patience_window`` the earlier unexplained ones still count.  A count over a window tells a regime
 change (nearly every transition unexplained, with the odd explained one between) from the sporadic
-runs of novel states of a module still exploring, which a strict run length confuses with it.  Spawning is allowed only while ``n_modules < max_modules``, no restriction is
-active, and *every* existing module has learned at least ``min_experience`` transitions: early in
-learning all models predict badly, and the paper (§2.5) shows that assigning modules then yields
-inconsistent selection.  A monolithic agent is ``max_modules=1``.
+runs of novel states of a module still exploring, which a strict run length confuses with it.
+Spawning is allowed only while ``n_modules < max_modules``, no restriction is active, and *every*
+existing module has learned at least ``min_experience`` transitions: early in learning all models
+predict badly, and the paper (§2.5) shows that assigning modules then yields inconsistent selection.  A monolithic agent is ``max_modules=1``.
 
 ``restrict`` limits which modules the gate may pick (Table 1: a player fixed to LM0, LM1 or both);
 ``learning = False`` keeps selection running but freezes the tables (evaluation);

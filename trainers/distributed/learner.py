@@ -29,19 +29,20 @@ Schedule (deterministic, independent of timing and of how many workers there are
 - ``M_v`` travels to the workers as one pickle (``program.publish``), by value (inlined into the task)
   when it is small (the gate's tables), else through one ``ray.put`` per version (the modular tables,
   megabytes).
-- Defaults (:meth:`Options.schedule`): staleness first, because stale tables slow this kind of
-  learner (a success feeds back into the policy only once it is merged): from 3 workers on, ``batch = 1`` and
-  ``max_staleness = workers - 1``, the least that keeps every worker busy (a trial lacks only the
-  trials in flight); with 1 or 2 workers ``batch = 8`` and ``max_staleness = (workers - 1) * 8``
-  (0 or 8), because a batch's own trials are learned locally and shipping the 3-on-1 tables (~6 ms
-  per version) is a good part of a 3-on-1 episode (~12 ms; see ``benchmarks/scaling.py``). ``mas reproduce workers`` (Fig. 7
-  learner, 12 seeds, README): 1, 2 and 4 workers with these defaults within noise of the in-process run
-  in every stage, 2 workers the lowest at the end of stage 1 (54.5 % against 61.2 %), the second module
-  assigned at the side switch in 11 or 12 of 12 seeds on each. (With the earlier, run-length assignment rule,
-  which assigned it too early in about half the seeds, 2 workers fell outside at the end of stage 1 in
-  two 6-seed runs, and 4 workers at batch 2, staleness 8 assigned it early in 6 of 6.) A given ``--batch`` with no ``--max-staleness`` keeps
-  every worker busy: ``max_staleness = (workers - 1) * batch``; a given ``--max-staleness`` with no
-  ``--batch`` takes the largest batch up to 8 that does, ``max_staleness // (workers - 1)``.
+- Defaults (:meth:`Options.schedule`): staleness first, because stale tables slow this kind of learner
+  (a success feeds back into the policy only once it is merged): from 3 workers on, ``batch = 1`` and
+  ``max_staleness = workers - 1``, the least that keeps every worker busy (a trial lacks only the trials
+  in flight); with 1 or 2 workers ``batch = 8`` and ``max_staleness = (workers - 1) * 8`` (0 or 8),
+  because a batch's own trials are learned locally and shipping the 3-on-1 tables (~6 ms per version) is
+  a good part of a 3-on-1 episode (~12 ms; see ``benchmarks/scaling.py``). ``mas reproduce workers``
+  (Fig. 7 learner, 12 seeds, README): 1, 2 and 4 workers with these defaults within noise of the
+  in-process run in every stage, 2 workers the lowest at the end of stage 1 (54.5 % against 61.2 %), the
+  second module assigned at the side switch in 11 or 12 of 12 seeds on each. (With the earlier,
+  run-length assignment rule, which assigned it too early in about half the seeds, 2 workers fell
+  outside at the end of stage 1 in two 6-seed runs, and 4 workers at batch 2, staleness 8 assigned it
+  early in 6 of 6.) A given ``--batch`` with no ``--max-staleness`` keeps every worker busy:
+  ``max_staleness = (workers - 1) * batch``; a given ``--max-staleness`` with no ``--batch`` takes the
+  largest batch up to 8 that does, ``max_staleness // (workers - 1)``.
 - Each trial's action noise comes from its own stream (modular: ``trial_rng(seed, k)``, gate:
   ``(seed, k, GATE_STREAM)``, its single-process run's). Together with the fixed schedule this makes a
   Ray run a deterministic function of (config, batch, max_staleness): the same tables and metrics (but

@@ -203,8 +203,8 @@ def markdown(results: dict) -> str:
                          f"{len(data['seeds'])} | {pct(sel['success_own'])} | {pct(sel['success_other'])} |")
     lines += ["", "Module assignment (trials in which a second module was assigned, per seed):", ""]
     for n, data in results["configs"].items():
-        firsts = [a[0] for a in data.get("assigned_at", []) if a]
         if n.startswith("multi"):
+            firsts = [a[0] for a in data["assigned_at"] if a]
             never = f"none in {len(data['seeds']) - len(firsts)} of {len(data['seeds'])} seeds"
             if n.endswith("_noschedule"):
                 lines.append(f"- {LABELS[n]}: {data['assigned_at']}; {never}")
