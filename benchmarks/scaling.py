@@ -20,7 +20,10 @@ Measures, in one run, for each config (default: the Fig. 7 multi-module 3-on-1 l
 
 and Ray's per-call overhead (round trip of an empty actor method) and, per episode, the circulation
 (the call overhead, the worker's table load and the master's merge: its trial-order replay and the
-export/``ray.put`` of each new version; issue 5's target is <= 2 % of an episode), and all of
+export/``ray.put`` of each new version; issue 5's target is <= 2 % of an episode; the load and the
+merge as CPU time of the thread that does them, their cost where each process has a core, with the
+wall-clock figure beside it, which on these 2 cores adds the moments the 2 workers and the driver wait
+for one another's core), and all of
 the driver's serial work (its loop minus the time blocked in ``ray.wait``), split into a per-batch part
 (publishing a master version) and a per-episode part; then a projection of parallel efficiency at
 8..256 workers and batch sizes 1..128 from those costs, with the model printed and the staleness each
@@ -231,17 +234,24 @@ def measure(config_path: Path, args) -> dict:
     # worker has a core to itself, here the 2 workers share 2 cores with the driver and Ray's daemons
     t_ep = best["ray_1"]["play_s"] / n_ep
     n_batches = -(-n_ep // B)
-    t_load = r2["load_s"] / n_batches                # table load on a worker, per batch
-    t_apply = r2["apply_s"] / n_ep                   # master replay, per episode
-    t_version = (r2["merge_s"] - r2["apply_s"]) / n_batches   # master export + ray.put, per version
-    t_merge = r2["merge_s"] / n_ep
+    # the circulation's parts as CPU time of the thread doing them (worker: its load, driver: its merge):
+    # their cost where each process has a core; on these 2 cores the 2 workers and the driver take turns,
+    # and wall clock adds the turns (printed beside, as "wall clock")
+    t_load = r2["load_cpu_s"] / n_batches            # table load on a worker, per batch
+    t_apply = r2["apply_cpu_s"] / n_ep               # master replay, per episode
+    t_version = (r2["merge_cpu_s"] - r2["apply_cpu_s"]) / n_batches   # master export + ray.put, per version
+    t_merge = r2["merge_cpu_s"] / n_ep
+    wall = {"load": r2["load_s"] / n_batches, "merge": r2["merge_s"] / n_ep,
+            "version": (r2["merge_s"] - r2["apply_s"]) / n_batches}
     # the driver's serial work per episode: its thread's CPU time outside ray.wait (wall time outside
     # ray.wait would also count the moments the 2 workers on these 2 cores held its core)
-    t_driver = r2["driver_cpu_s"] / n_ep
+    t_driver = r2["driver_cpu_s"] / n_ep              # checkpoints apart: below
+    t_checkpoint = r2["checkpoint_cpu_s"] / max(r2["checkpoints"], 1)
     d_ep = max(t_driver - t_version / B, 0.0)        # what does not shrink with a larger batch
     t_driver_wall = (r2["wall_s"] - r2["wait_s"]) / n_ep
     # circulation: everything it costs to send the tables out and bring the experience back, per episode
     circulation = (c_call / B + t_load / B + t_merge) / t_ep
+    circulation_wall = (c_call / B + wall["load"] / B + wall["merge"]) / t_ep
     return {
         "config": str(config_path.relative_to(ROOT)), "trials": args.trials, "rounds": args.rounds,
         "batch": B, "max_staleness": B, "same_trials_in_all_three": same_trials,
@@ -260,12 +270,18 @@ def measure(config_path: Path, args) -> dict:
         "export_put_pct_of_episode": round(100 * t_version / B / t_ep, 3),
         "master_export_put_ms_per_version": round(1000 * t_version, 3),
         "circulation_pct_of_episode": round(100 * circulation, 2),
+        "circulation_wall_clock_pct_of_episode": round(100 * circulation_wall, 2),
+        "wall_clock_ms": {"table_load_per_batch": round(1000 * wall["load"], 2),
+                          "merge_per_episode": round(1000 * wall["merge"], 3),
+                          "export_put_per_version": round(1000 * wall["version"], 3)},
         "master_replay_ms_per_episode": round(1000 * t_apply, 3),
         "merge_ms_per_episode": round(1000 * t_merge, 3),
         "merge_pct_of_episode": round(100 * t_merge / t_ep, 2),
         "driver_cpu_ms_per_episode": round(1000 * t_driver, 3),
         "driver_cpu_ms_per_episode_without_versions": round(1000 * d_ep, 3),
         "driver_wall_outside_wait_ms_per_episode": round(1000 * t_driver_wall, 3),
+        "checkpoint_cpu_ms": round(1000 * t_checkpoint, 2),
+        "checkpoint_pct_of_episode_at_default_every": round(100 * t_checkpoint / Options().checkpoint_every / t_ep, 3),
         "projection": {n: round(efficiency(n, t_ep, c_call, t_load, t_driver, B), 3) for n in WORKERS},
         "projection_by_batch": {b: {n: round(efficiency(n, t_ep, c_call, t_load, d_ep + t_version / b, b), 3)
                                     for n in WORKERS} for b in BATCHES},
@@ -274,6 +290,8 @@ def measure(config_path: Path, args) -> dict:
 
 def summary(r: dict) -> str:
     """The headline figures of one config and the projection grid, as text."""
+    from trainers.distributed import Options
+
     eps = r["episodes_per_s"]
     lines = [f"{r['config']} (batch {r['batch']}, staleness {r['max_staleness']}; the same trials in all "
              f"three: {r['same_trials_in_all_three']})",
@@ -287,8 +305,11 @@ def summary(r: dict) -> str:
              f"  circulation {r['circulation_pct_of_episode']:.2f} % of an episode (target <= 2 %: call overhead "
              f"{r['call_overhead_per_episode_pct']:.2f} + table load {r['table_load_pct_of_episode']:.2f} + merge "
              f"{r['merge_pct_of_episode']:.2f}, of which export/put of the versions "
-             f"{r['export_put_pct_of_episode']:.2f}); driver "
-             f"{r['driver_cpu_ms_per_episode']:.3f} ms per episode of {r['episode_ms']:.2f} ms",
+             f"{r['export_put_pct_of_episode']:.2f}; CPU time, wall clock "
+             f"{r['circulation_wall_clock_pct_of_episode']:.2f} %); driver "
+             f"{r['driver_cpu_ms_per_episode']:.3f} ms per episode of {r['episode_ms']:.2f} ms; a checkpoint "
+             f"{r['checkpoint_cpu_ms']:.1f} ms of driver CPU, {r['checkpoint_pct_of_episode_at_default_every']:.2f} % "
+             f"of an episode at the default checkpoint_every {Options().checkpoint_every} (not in the projection)",
              "  projected efficiency (model above); staleness (N - 1) * batch trials:",
              "    batch " + "".join(f"{n:>8}" for n in WORKERS)]
     for b, row in r["projection_by_batch"].items():

@@ -6,10 +6,20 @@ per module, nearly all zeros (or -1). Distributed training ships the live learne
 one pickle per master version (``trainers.distributed``), so ``__getstate__`` stores such an array as
 its shape, dtype, fill value and the (index, value) pairs that differ from the fill: ~10x smaller, and
 restored bit for bit (entries are compared by their bits, so -0.0 and NaN payloads survive).
+
+A worker unpickles a new version every batch. Fresh arrays of that size cost a page fault per 4 KB page
+(~1.3 of the ~1.8 ms a 3-on-1 load took, and more faults while it plays), so :func:`reusing` lends the
+memory of the version it replaces: within it, the arrays unpickled here (:func:`empty`) take a spare
+array of their shape and dtype, warm, instead of new memory.
 """
 from __future__ import annotations
 
+from contextlib import contextmanager
+from typing import Iterable, Iterator
+
 import numpy as np
+
+_spare: dict[tuple, list[np.ndarray]] = {}   # (shape, dtype) -> arrays lent by the running ``reusing`` block
 
 
 class Sparse:
@@ -34,7 +44,8 @@ class Sparse:
 
     def dense(self) -> np.ndarray:
         """The array (new, writable, C-contiguous)."""
-        out = np.full(self.shape, self.fill, dtype=self.dtype)
+        out = empty(self.shape, self.dtype)
+        out.fill(self.fill)
         out.reshape(-1)[self.index] = self.values
         return out
 
@@ -47,3 +58,27 @@ def pack(array: np.ndarray, fill) -> "Sparse | np.ndarray":
 
 def unpack(packed: "Sparse | np.ndarray") -> np.ndarray:
     return packed.dense() if isinstance(packed, Sparse) else packed
+
+
+@contextmanager
+def reusing(arrays: Iterable[np.ndarray]) -> Iterator[None]:
+    """Within the block, :func:`empty` (so every array unpickled here) hands out ``arrays`` whose shape
+    and dtype match, before it allocates. Their contents are overwritten: the caller gives the arrays of
+    an object it is about to drop (a worker's previous tables) and must not use that object after.
+    Only arrays that own C-contiguous, writable memory are lent; one thread at a time (a Ray actor's)."""
+    global _spare
+    lent: dict[tuple, list[np.ndarray]] = {}
+    for a in arrays:
+        if a.base is None and a.flags.c_contiguous and a.flags.writeable:
+            lent.setdefault((a.shape, a.dtype.str), []).append(a)
+    outer, _spare = _spare, lent
+    try:
+        yield
+    finally:
+        _spare = outer
+
+
+def empty(shape, dtype=np.float64) -> np.ndarray:
+    """An uninitialized array: a spare one from the running :func:`reusing` block if it has one."""
+    spare = _spare.get((tuple(shape), np.dtype(dtype).str)) if _spare else None
+    return spare.pop() if spare else np.empty(shape, dtype)

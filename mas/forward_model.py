@@ -98,6 +98,10 @@ class ForwardModel:
         self._stats, self._heads = unpack(self._stats), unpack(self._heads)
         self._views()
 
+    def buffers(self) -> tuple[np.ndarray, ...]:
+        """The large arrays it owns, for ``mas._pickling.reusing``."""
+        return self._stats, self._heads
+
     # ------------------------------------------------------------------ learning
     def update(self, s, a, r, s2, tau=1.0, done=False, weight=1.0) -> int:
         """Add one (weighted) transition; returns its flat index ``sa`` for the planner."""

@@ -336,6 +336,11 @@ class ModularAgent:
         if clear_window:
             self._window.clear()
 
+    def buffers(self) -> list:
+        """Its modules' large arrays: the memory a worker lends the next version it unpickles
+        (``mas._pickling.reusing``), after which this agent must be dropped."""
+        return [b for m in self.modules for b in m.buffers()]
+
     # ----------------------------------------------------------- snapshots
     def export(self) -> dict:
         state = {k: getattr(self, k) for k in _STATE}

@@ -43,6 +43,10 @@ class LearningModule:
         p, m = self.planner, self.model
         return p._F, p._I, p._heap, m._ent, m._cnt, m._heads, m._stats
 
+    def buffers(self) -> tuple:
+        """The large arrays it owns (the memory ``mas._pickling.reusing`` may lend an unpickled copy)."""
+        return self.model.buffers() + self.planner.buffers()
+
     def params(self) -> tuple[float, float, int, float]:
         """(gamma, theta, n_backups, prior): the module's planning and prior settings."""
         return self.planner.gamma, self.planner.theta, self.planner.n_backups, self.model.prior

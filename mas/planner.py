@@ -39,7 +39,7 @@ import numpy as np
 from scipy import sparse
 
 from mas import _sweep
-from mas._pickling import pack, unpack
+from mas._pickling import empty, pack, unpack
 from mas._snapshot import check_index, expect
 from mas.forward_model import ForwardModel
 
@@ -109,9 +109,14 @@ class Planner:
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
         rows, capacity = self._heap
-        self._F, self._heap = unpack(self._F), np.zeros((capacity, 2))
+        self._F, self._heap = unpack(self._F), empty((capacity, 2))
         self._heap[:len(rows)] = rows
+        self._heap[len(rows):] = 0.0
         self._views()
+
+    def buffers(self) -> tuple[np.ndarray, ...]:
+        """The large arrays it owns (its model's are the model's), for ``mas._pickling.reusing``."""
+        return self._F, self._heap
 
     # ------------------------------------------------------------------ queries
     @property

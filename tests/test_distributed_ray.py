@@ -91,6 +91,10 @@ def test_worker_count_does_not_change_the_result(tmp_path):
     # workers at most one batch can be merged by then (the second is the other worker's, or in flight)
     assert one["steady_from_trial"] == 0 and 0 <= two["steady_from_trial"] <= 3
     assert 0 < two["steady_from_s"] < two["wall_s"]
+    # the benchmark's accounting: checkpoints at 9 and 18 are counted apart from the loop's own CPU time,
+    # the merge's CPU time includes its replay's, and each worker's load is timed
+    assert two["checkpoints"] == 2 and two["checkpoint_cpu_s"] > 0 and two["driver_cpu_s"] > 0
+    assert 0 < two["apply_cpu_s"] <= two["merge_cpu_s"] and two["load_cpu_s"] > 0
 
 
 def test_outcomes_match_the_sequential_schedule_within_noise(tmp_path):

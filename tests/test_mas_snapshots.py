@@ -150,6 +150,42 @@ def test_pickled_live_agent_is_compact_bit_identical_and_keeps_learning_identica
     assert pack(dense, 0.0) is dense and isinstance(pack(np.zeros(100), 0.0), Sparse)
 
 
+def test_unpickling_into_lent_memory_is_bit_identical_and_takes_that_memory():
+    """``mas._pickling.reusing`` (a worker loading a new version into its old tables' memory): the copy is
+    bit for bit the plain unpickled one, whatever the lent arrays held (the whole heap too), it occupies
+    the lent arrays, and it learns as the plain copy does; views, read-only arrays and anything unpickled
+    outside the block get no lent memory."""
+    from mas._pickling import empty, reusing
+
+    rng = np.random.default_rng(6)
+    left, right = TabularMDP.ring(8, 2, +1), TabularMDP.ring(8, 2, -1)
+    agent = ModularAgent(40, 6, max_modules=2, window=10, patience=10, min_experience=100)
+    for t in left.transitions(800, rng) + right.transitions(300, rng):
+        agent.observe(*t)
+    blob = pickle.dumps(agent, protocol=5)
+    plain, old = pickle.loads(blob), pickle.loads(blob)
+    lent = old.buffers()
+    assert len(lent) == 4 * agent.n_modules
+    for b in lent:
+        b.fill(7)                                        # what a worker's copy held: anything
+    with reusing(lent):
+        clone = pickle.loads(blob)
+    full_heaps = [m.planner._heap for m in plain.modules], [m.planner._heap for m in clone.modules]
+    for a, b in zip(_internals(plain) + full_heaps[0], _internals(clone) + full_heaps[1]):
+        assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes() and b.flags.writeable
+    assert all(any(b is x for x in lent) for b in clone.buffers())
+    assert not any(empty(b.shape, b.dtype) is b for b in lent)   # the block is over: fresh memory again
+    for t in left.transitions(300, rng):
+        assert plain.observe(*t) == clone.observe(*t)
+    for a, b in zip(_internals(plain), _internals(clone)):
+        assert a.tobytes() == b.tobytes()
+    frozen, view = np.zeros(5), np.zeros((2, 5))[0]
+    frozen.flags.writeable = False
+    with reusing([frozen, view, np.zeros(5)[::1]]):
+        got = [empty((5,)) for _ in range(3)]
+    assert not any(g is frozen or g is view for g in got) and sum(g.base is None for g in got) == 3
+
+
 def test_agent_merge_pairs_modules_by_likelihood():
     rng = np.random.default_rng(8)
     left, right = TabularMDP.ring(8, 2, +1), TabularMDP.ring(8, 2, -1)

@@ -33,7 +33,7 @@ Schedule (deterministic, independent of timing and of how many workers there are
   (a success feeds back into the policy only once it is merged): from 3 workers on, ``batch = 1`` and
   ``max_staleness = workers - 1``, the least that keeps every worker busy (a trial lacks only the trials
   in flight); with 1 or 2 workers ``batch = 8`` and ``max_staleness = (workers - 1) * 8`` (0 or 8),
-  because a batch's own trials are learned locally and shipping the 3-on-1 tables (~6 ms per version) is
+  because a batch's own trials are learned locally and shipping the 3-on-1 tables (~3 ms per version) is
   a good part of a 3-on-1 episode (~12 ms; see ``benchmarks/scaling.py``). ``mas reproduce workers``
   (Fig. 7 learner, 12 seeds, README): 1, 2 and 4 workers with these defaults within noise of the
   in-process run in every stage, 2 workers the lowest at the end of stage 1 (54.5 % against 61.2 %), the
@@ -127,7 +127,11 @@ def run(config, ctx, options: Options | None = None) -> dict[str, Any]:
     Returns a summary: ``{"mode", "workers", "trials", "restarts", "lag", "merge_s", "wall_s"}`` (Ray runs
     add ``apply_s`` (merge without export/put), ``load_s``/``play_s`` (summed over workers), ``batch``,
     ``steady_from_s``/``steady_from_trial`` (for steady-state rates: the moment every worker had returned
-    a batch, i.e. was up, and the trials merged by then)).
+    a batch, i.e. was up, and the trials merged by then), and the CPU time of the merge, its replay and
+    the workers' loads (``merge_cpu_s``, ``apply_cpu_s``, ``load_cpu_s``: the calling thread's; what they
+    cost where each process has a core, which wall clock overstates when workers and driver share
+    cores), ``driver_cpu_s`` (the loop's CPU time outside ``ray.wait`` and the checkpoints), and the
+    ``checkpoints`` taken and their ``checkpoint_cpu_s``).
     """
     options = options or Options(workers=ctx.workers, address=ctx.address)
     run_dir = Path(ctx.run_dir)
@@ -304,6 +308,8 @@ def _run_ray(config, ctx, options: Options, state, start: int, program, shared, 
         done_results: dict[int, dict] = {}
         next_batch = merged = restarts = 0
         merge_s = apply_s = load_s = play_s = wait_s = wait_cpu_s = 0.0
+        merge_cpu_s = apply_cpu_s = load_cpu_s = checkpoint_cpu_s = 0.0
+        checkpoints = 0
         steady_from_s, steady_from_trial = None, 0
         returned: set[int] = set()                       # workers that have returned a batch
         t0, cpu0 = time.perf_counter(), time.thread_time()   # cpu: this thread's, the driver's own work
@@ -354,20 +360,23 @@ def _run_ray(config, ctx, options: Options, state, start: int, program, shared, 
                         steady_from_s = time.perf_counter() - t0
                         steady_from_trial = sum(len(b) for b in batches[:merged])
                     load_s, play_s = load_s + out["load_s"], play_s + out["play_s"]
+                    load_cpu_s += out["load_cpu_s"]
                     done_results[j] = out
                     idle.append(w)
                 while merged in done_results:  # merge strictly in trial order
                     out = done_results.pop(merged)
-                    tm = time.perf_counter()
+                    tm, cm = time.perf_counter(), time.thread_time()
                     for _trial, _rec, experience in out["results"]:
                         program.apply(master, experience)
                     apply_s += time.perf_counter() - tm
+                    apply_cpu_s += time.thread_time() - cm
                     merged += 1
                     versions[merged] = publish()
                     for v in [v for v in versions if v < merged - lag]:
                         del versions[v]
                     dt = time.perf_counter() - tm
                     merge_s += dt
+                    merge_cpu_s += time.thread_time() - cm
                     for trial, rec, experience in out["results"]:
                         logger.write(rec, flush=False)
                         trial_log.log(logger, trial, rec, experience)
@@ -381,15 +390,20 @@ def _run_ray(config, ctx, options: Options, state, start: int, program, shared, 
                     bar.update(len(out["results"]))
                     _postfix(bar, logger, last + 1 - start, t0, workers=n_workers)
                     if _due(options, first, last + 1, config.trials):
+                        cc = time.thread_time()
                         tables = master.export()
                         _checkpoint(run_dir, config, options, logger, last + 1, tables, None, "ray", trial_log)
                         master.load(tables)
-        driver_cpu_s = time.thread_time() - cpu0 - wait_cpu_s   # per-batch work only: not the final save
+                        checkpoint_cpu_s += time.thread_time() - cc
+                        checkpoints += 1
+        # the loop's own work: not the checkpoints (every checkpoint_every trials and at the end) nor the final save
+        driver_cpu_s = time.thread_time() - cpu0 - wait_cpu_s - checkpoint_cpu_s
         program.save(run_dir, config, master.export(), shared)
         return {"mode": "ray", "workers": n_workers, "trials": config.trials - start, "restarts": restarts,
                 "lag": lag, "batch": B, "merge_s": merge_s, "apply_s": apply_s, "load_s": load_s,
                 "play_s": play_s, "wait_s": wait_s, "steady_from_s": steady_from_s, "steady_from_trial": steady_from_trial,
-                "driver_cpu_s": driver_cpu_s,
+                "driver_cpu_s": driver_cpu_s, "merge_cpu_s": merge_cpu_s, "apply_cpu_s": apply_cpu_s,
+                "load_cpu_s": load_cpu_s, "checkpoints": checkpoints, "checkpoint_cpu_s": checkpoint_cpu_s,
                 "wall_s": time.perf_counter() - t0}
     finally:
         for actor in actors:

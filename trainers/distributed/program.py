@@ -15,8 +15,9 @@ up), which answers:
   ``apply(master, experience)`` learns one trial's experience into it (the learner calls it in trial order).
 - ``publish(master)``: what the workers get of a master version, pickled once by the learner; the
   player's ``load`` takes it. Default ``master.export()``; the modular program publishes the live
-  learner objects, which a worker unpickles ready to play in ~3 ms, where rebuilding them from the plain
-  snapshot (``from_snapshot``) cost ~9 ms (3-on-1 tables, 1440 states x 27 actions, two modules).
+  learner objects, which a worker unpickles ready to play in ~1 ms (into the memory of the tables they
+  replace, ``RecordingTeam.loads``), where rebuilding them from the plain snapshot (``from_snapshot``)
+  cost ~9 ms (3-on-1 tables, 1440 states x 27 actions, two modules).
 - ``player(config, env, shared)``: what a worker hosts: ``load(tables)`` and ``play(env, trial) ->
   (trial, record, experience)``; it learns from its own trials as the single-process run does, and draws
   trial ``trial``'s action noise from a stream of that trial's own (independent of which worker plays it).
@@ -170,6 +171,17 @@ class RecordingTeam:
         """Play on ``tables``: a plain snapshot or the master's own learner objects (``TabularTeam.load``)."""
         self.team.load(tables)
         self._wrap()
+
+    def loads(self, blob: bytes):
+        """Unpickle a published master version into the memory of the tables it replaces (warm, where
+        fresh arrays cost a page fault per page: ~1.3 ms of a ~1.8 ms load of the Fig. 7 tables); the
+        caller then ``load``s it, which drops the old tables."""
+        import pickle
+
+        from mas._pickling import reusing
+
+        with reusing([b for agent in self.team.agents.values() for b in agent.buffers()]):
+            return pickle.loads(blob)
 
     def play(self, env, trial: int, rng: np.random.Generator | None = None) -> TrialResult:
         """Play trial ``trial`` (learning locally as the single-process run does); returns its result.

@@ -46,16 +46,17 @@ class Worker:
 
         The player learns from its own trials within the batch (as the single-process run does); the
         master applies the returned experience. Returns ``{"results": [TrialResult...], "load_s",
-        "play_s", "pid"}``.
+        "load_cpu_s" (this thread's CPU time of the load), "play_s", "pid"}``.
         """
-        t0 = time.perf_counter()
-        if isinstance(tables, bytes):
-            tables = pickle.loads(tables)
+        t0, c0 = time.perf_counter(), time.thread_time()
+        if isinstance(tables, bytes):    # a player may unpickle into the memory of its old tables
+            tables = getattr(self.team, "loads", pickle.loads)(tables)
         self.team.load(tables)          # always: the local copy has learned from the previous batch
         self.loaded_version = version
-        load_s = time.perf_counter() - t0
+        load_s, load_cpu_s = time.perf_counter() - t0, time.thread_time() - c0
         results: list[TrialResult] = [self.team.play(self.env, k) for k in trials]  # each on its own stream
-        return {"results": results, "load_s": load_s, "play_s": time.perf_counter() - t0 - load_s,
+        return {"results": results, "load_s": load_s, "load_cpu_s": load_cpu_s,
+                "play_s": time.perf_counter() - t0 - load_s,
                 "pid": os.getpid()}
 
     def close(self) -> None:
