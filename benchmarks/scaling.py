@@ -109,8 +109,7 @@ def train_in_process(config_path: Path, trials: int, batch: int, seed: int = 0, 
             for j, first in enumerate(range(0, trials, batch)):
                 v = max(0, j - lag)
                 out = worker.run_batch(list(range(first, min(first + batch, trials))), v, versions[v])
-                for trial, rec, experience in out["results"]:
-                    program.apply(master, experience)
+                program.apply_batch(master, [experience for _trial, _rec, experience in out["results"]])
                 versions[j + 1] = pickle.dumps(program.publish(master), protocol=5)
                 versions.pop(j - lag, None)   # batch j + 1 plays on j + 1 - lag
                 for trial, rec, experience in out["results"]:

@@ -3,11 +3,12 @@ module, push it into the reliability window, select the module, train the select
 
 It is the Python step of ``mas.modular_agent`` and ``mas.selection`` (same arithmetic in the same
 order: the sums run oldest to newest, the selection keeps the current module on ties), written for
-one compiled call per transition (``observe_one``, the play loop) or per sequence (``observe_seq``,
-a learner replaying a whole episode), since the gate steps on every transition of every episode. The
-rare cases go back to Python (``PYTHON``): module assignment (an unexplained transition, or held
-transitions waiting), a new model entry with no room left in the entry table; so does a sweep that
-needs a bigger heap or a rebuilt queue (``update`` < 0: ``Planner._finish``). The Python step stays
+one compiled call per transition (``observe_one``, the play loop) or per sequence of whole episodes
+(``replay_seq``: a learner replaying a batch of trials, their between-episode sweeps included), since
+the gate steps on every transition of every episode. The rare cases go back to Python (``PYTHON``):
+module assignment (an unexplained transition, or held transitions waiting), a new model entry with no
+room left in the entry table; so does a sweep that needs a bigger heap or a rebuilt queue (``update``
+or the sweep < 0: ``Planner._finish``). The Python step stays
 the reference and the general path (soft selection); tests check that both agree bit for bit.
 
 Arguments: ``mods`` is a tuple with one tuple per module, ``LearningModule.arrays()`` (the layout of
@@ -21,9 +22,10 @@ import math
 
 from numba import njit
 
-from mas._sweep import _count, _find, update
+from mas._sweep import _count, _drain, _find, update
 
 TRAINED, NOT_TRAINED, PYTHON = 0, 1, 2
+DONE, ROW, SWEEP = 0, 1, 2   # replay_seq: finished; a row, or a module's sweep, needs Python
 
 
 @njit(cache=True)
@@ -108,30 +110,63 @@ def observe_one(mods, n_ents, wt, wll, wknown, wpos, allowed, s, a, r, s2, x, ta
 
 
 @njit(cache=True)
-def observe_seq(mods, n_ents, totals, backups, wt, wll, wknown, wpos, allowed, T, start, selected, lock, learning,
-                spawn_open, pending, consts):
-    """``_step`` over rows start.. of ``T`` (s, a, r, s2, tau, done), until one needs Python.
-
-    Keeps each module's experience (``totals``) and sweep backups in place; ``spawn_open`` is the part of
-    ``ModularAgent._may_spawn`` that cannot change within the sequence. Returns (the index of the row
-    that stopped, or len(T), selected, lock, log P of the last row, its code, module, update result)."""
+def replay_seq(mods, n_ents, totals, backups, swept, wt, wll, wknown, wpos, allowed, T, ends, pos, clear, sweep,
+               limit, selected, lock, learning, spawn_open, pending, consts):
+    """Whole episodes as the play loop learns them: episode e is rows ``ends[e-1]..ends[e]-1`` of ``T``
+    (s, a, r, s2, tau, done); each is ``ModularAgent.new_episode`` (``clear``: empty the window), the
+    hard-selection step (``_step``) over its rows, then, with ``sweep`` and ``learning``, every module's
+    between-episode sweep with budget ``limit`` (``Planner.sweep``; its backups added to ``swept``).
+    Keeps each module's experience (``totals``) and per-transition sweep backups (``backups``) in place;
+    ``spawn_open`` is the part of ``ModularAgent._may_spawn`` that cannot change within the call. Runs
+    from ``pos`` = (episode, row, phase: 0 the episode's start, 1 its rows, 2 + k module k's sweep) until
+    the end or a step that needs Python, where ``pos`` is left. Returns (DONE, ROW (row pos[1] was scored
+    and the module selected; ``code`` PYTHON: Python learns it, TRAINED: ``result`` < 0 for
+    ``Planner._finish``) or SWEEP (module k's sweep returned ``result`` < 0: ``Planner._finish``),
+    selected, lock, log P of the last row scored, rows scored (a stopping row included), code, k, result).
+    ``observe_many`` is one episode of it without the sweeps."""
     terminal = mods[0][6].shape[1]
-    ll, code, k, result = 0.0, NOT_TRAINED, selected, 0
-    for i in range(start, T.shape[0]):
-        done = T[i, 5] != 0.0
-        s2 = int(T[i, 3])
-        may_spawn = spawn_open and totals.min() >= consts[8]
-        selected, lock, ll, code, k, result = _step(
-            mods, n_ents, wt, wll, wknown, wpos, allowed, int(T[i, 0]), int(T[i, 1]), T[i, 2], s2,
-            terminal if done else s2, T[i, 4], done, selected, lock, learning, may_spawn, pending, consts)
-        if code == PYTHON:
-            return i, selected, lock, ll, code, k, result
-        if code == TRAINED:
-            totals[k] += 1.0
-            if result < 0:
-                return i, selected, lock, ll, code, k, result
-            backups[k] += result
-    return T.shape[0], selected, lock, ll, code, k, result
+    K = len(mods)
+    ll, scored = 0.0, 0
+    e, i, phase = pos[0], pos[1], pos[2]
+    while e < ends.shape[0]:
+        if phase == 0:
+            if clear:
+                wpos[0], wpos[1] = 0, 0
+            i = 0 if e == 0 else ends[e - 1]
+            phase = 1
+        if phase == 1:
+            while i < ends[e]:
+                done = T[i, 5] != 0.0
+                s2 = int(T[i, 3])
+                may_spawn = spawn_open and totals.min() >= consts[8]
+                selected, lock, ll, code, k, result = _step(
+                    mods, n_ents, wt, wll, wknown, wpos, allowed, int(T[i, 0]), int(T[i, 1]), T[i, 2], s2,
+                    terminal if done else s2, T[i, 4], done, selected, lock, learning, may_spawn, pending, consts)
+                scored += 1
+                if code == TRAINED:
+                    totals[k] += 1.0
+                if code == PYTHON or (code == TRAINED and result < 0):
+                    pos[0], pos[1], pos[2] = e, i, 1
+                    return ROW, selected, lock, ll, scored, code, k, result
+                if code == TRAINED:
+                    backups[k] += result
+                i += 1
+            phase = 2 if sweep and learning else 2 + K
+        while phase < 2 + K:
+            k = phase - 2
+            F, I, heap, ent, cnt, heads, stats = mods[k]
+            S, A = stats.shape[1], stats.shape[2]
+            I[3 * S + 3] = 0             # the running sweep's backup count (Planner.sweep)
+            r = _drain(F, I, heap, ent, cnt, heads, S, A, consts[4], limit)
+            if r < 0:
+                pos[0], pos[1], pos[2] = e, i, phase
+                return SWEEP, selected, lock, ll, scored, NOT_TRAINED, k, r
+            swept[k] += r
+            phase += 1
+        e += 1
+        phase = 0
+    pos[0], pos[1], pos[2] = e, i, 0
+    return DONE, selected, lock, ll, scored, NOT_TRAINED, selected, 0
 
 
 @njit(cache=True)

@@ -42,7 +42,7 @@ import math
 
 import numpy as np
 
-from mas._agent_kernel import PYTHON, TRAINED, first_bad_row, observe_one, observe_seq
+from mas._agent_kernel import DONE, PYTHON, ROW, TRAINED, first_bad_row, observe_one, replay_seq
 from mas._snapshot import check_index, expect
 from mas.forward_model import Transition
 from mas.matching import match_modules
@@ -106,6 +106,7 @@ class ModularAgent:
         self._n_ents = np.zeros(self.max_modules, dtype=np.int64)   # scratch of the compiled step
         self._totals = np.zeros(self.max_modules)
         self._backups = np.zeros(self.max_modules, dtype=np.int64)
+        self._swept = np.zeros(self.max_modules, dtype=np.int64)
 
     def _new_module(self) -> LearningModule:
         return LearningModule(self.n_states, self.n_actions, **self.module_kwargs)
@@ -221,33 +222,66 @@ class ModularAgent:
             for s, a, r, s2, tau, done in rows.tolist():
                 self.observe(int(s), int(a), r, int(s2), tau, bool(done))
             return
-        w, i, n = self._window, 0, len(rows)
-        while i < n:
+        self._replay_compiled(rows, np.array([len(rows)], dtype=np.int64), clear=False, sweep=False, limit=0)
+
+    def replay(self, episodes, clear_window: bool = False, episode_backups: int | None = None) -> None:
+        """Learn whole episodes as the play loop does: for each, ``new_episode(clear_window)``,
+        ``observe_many(rows)`` and, when learning, ``replan(episode_backups)``, with the same result;
+        hard selection runs them in compiled calls (a distributed master replaying a batch of trials).
+        ``episodes``: one sequence of rows per episode (``observe_many``'s); all are checked first."""
+        episodes = [self._checked_rows(rows) for rows in episodes]
+        if not (self.compiled and self.selection == "hard"):
+            for rows in episodes:
+                self.new_episode(clear_window=clear_window)
+                self.observe_many(rows)
+                if self.learning:
+                    self.replan(episode_backups)
+            return
+        if not episodes:
+            return
+        T = np.concatenate(episodes) if len(episodes) > 1 else episodes[0]
+        limit = len(self.modules[0].planner._V) * 1_000_000 if episode_backups is None else int(episode_backups)
+        self._replay_compiled(T, np.cumsum([len(rows) for rows in episodes]).astype(np.int64), clear=clear_window,
+                              sweep=True, limit=limit)
+
+    def _replay_compiled(self, T: np.ndarray, ends: np.ndarray, *, clear: bool, sweep: bool, limit: int) -> None:
+        """``replay_seq`` over checked rows ``T`` cut into episodes at ``ends``; Python does what it hands back."""
+        w, pos = self._window, np.zeros(3, dtype=np.int64)
+        while True:
             modules = self.modules
             K = len(modules)
-            n_ents, totals, backups = self._n_ents[:K], self._totals[:K], self._backups[:K]
+            n_ents, totals, backups, swept = self._n_ents[:K], self._totals[:K], self._backups[:K], self._swept[:K]
             for k, m in enumerate(modules):
                 n_ents[k], totals[k] = m.model._n_ent, m.model.total
             backups[:] = 0
+            swept[:] = 0
             spawn_open = self.assign_modules and K < self.max_modules and self.allowed is None
-            j, selected, self.lock, ll, code, k, result = observe_seq(
-                tuple([m.arrays() for m in modules]), n_ents, totals, backups, w._t, w._ll, w._known, w._pos,
-                self._allowed_or_all(), rows, i, self.selected, self.lock, self.learning, spawn_open,
-                len(self._pending), self._consts)
-            for m, ne, tot, bk in zip(modules, n_ents.tolist(), totals.tolist(), backups.tolist()):
+            stop, selected, self.lock, ll, scored, code, k, result = replay_seq(
+                tuple([m.arrays() for m in modules]), n_ents, totals, backups, swept, w._t, w._ll, w._known, w._pos,
+                self._allowed_or_all(), T, ends, pos, clear, sweep, limit, self.selected, self.lock, self.learning,
+                spawn_open, len(self._pending), self._consts)
+            for m, ne, tot, bk, sw in zip(modules, n_ents.tolist(), totals.tolist(), backups.tolist(), swept.tolist()):
                 m.model._n_ent, m.model.total = ne, tot
-                m.planner.backups += bk
-            self.steps += j - i
-            self.last_prediction_error = 1.0 - math.exp(ll)
+                m.planner.backups += bk + sw
+            if scored:
+                self.last_prediction_error = 1.0 - math.exp(ll)
             self._set_selected(selected)
-            if j < n:                     # row j was scored and the module selected; Python finishes it
+            if stop != ROW:
+                self.steps += scored
+            if stop == DONE:
+                return
+            if stop == ROW:                # row pos[1] was scored and the module selected; Python finishes it
+                self.steps += scored - 1   # (the row counts once learned, as in observe)
                 if code == PYTHON:
-                    s, a, r, s2, tau, done = rows[j].tolist()
+                    s, a, r, s2, tau, done = T[pos[1]].tolist()
                     self._learn(Transition(int(s), int(a), r, int(s2), tau, bool(done)))
                 else:
                     modules[k].planner._finish(result, modules[k].planner.n_backups)
                 self.steps += 1
-            i = j + 1
+                pos[1] += 1
+            else:                          # module k's sweep needs a bigger heap or a rebuilt queue
+                modules[k].planner._finish(result, limit)
+                pos[2] += 1
 
     def _checked_rows(self, transitions) -> np.ndarray:
         if isinstance(transitions, np.ndarray):

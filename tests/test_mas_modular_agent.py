@@ -339,6 +339,62 @@ def test_observe_many_equals_observing_one_by_one(done_p, patience_window):
     assert _state(fast) == _state(slow)
 
 
+@pytest.mark.parametrize("episode_backups", [3, None])
+@pytest.mark.parametrize("clear_window", [False, True])
+@pytest.mark.parametrize("done_p", [0.0, 0.05])
+def test_replay_equals_new_episode_observe_replan_in_turn(done_p, clear_window, episode_backups, monkeypatch):
+    """replay (batches of whole episodes in compiled calls: a distributed master) against the Python
+    step fed each episode as the play loop feeds it (new_episode, observe each transition, replan),
+    through module assignment, learning off, a restriction, and sweeps that grow the heap or rebuild
+    the queue (both happen here, in the compiled replay's sweeps as well)."""
+    from mas.planner import Planner
+
+    sweep_stops = []
+    finish = Planner._finish
+    monkeypatch.setattr(Planner, "_finish", lambda self, r, limit: (sweep_stops.append((self, r, limit)),
+                                                                    finish(self, r, limit))[1])
+    rng = np.random.default_rng(7)
+    data, events = _compiled_vs_python_data(done_p, rng)
+    # one backup per transition: the queue outgrows 4 (S + 1) entries and is rebuilt
+    fast, slow = [ModularAgent(2 * S, A, max_modules=3, min_experience=100, window=WINDOW, patience=PATIENCE,
+                               patience_window=2 * PATIENCE, gamma=0.9, n_backups=1) for _ in range(2)]
+    slow.compiled = False
+    cuts = sorted(set(rng.integers(1, len(data), size=150).tolist()) | set(events) | {len(data)})
+    episodes, start = [], 0
+    for stop in cuts:
+        episodes.append((start, [(s, a, r, None if done else s2, tau, done) for s, a, r, s2, tau, done
+                                 in data[start:stop]]))
+        start = stop
+    batch: list = []
+    for j, (first, rows) in enumerate(episodes + [(len(data), None)]):
+        if (first in events or rows is None or len(batch) == 4) and batch:   # a batch ends before each event
+            for agent in (fast, slow):                   # heaps just big enough: the sweeps must grow them
+                for m in agent.modules:
+                    m.planner._heap = m.planner._heap[:m.planner.pending() + 2 * S + 2].copy()
+            fast.replay([rows for _, rows in batch], clear_window=clear_window, episode_backups=episode_backups)
+            for _, chunk in batch:
+                slow.new_episode(clear_window=clear_window)
+                for t in chunk:
+                    slow.observe(*t)
+                if slow.learning:
+                    slow.replan(episode_backups)
+            assert _state(fast) == _state(slow), f"episodes up to {j}"
+            batch = []
+        if rows is None:
+            break
+        if first in events:
+            _apply((fast, slow), events[first])
+        batch.append((first, rows))
+    # the compiled replay's own between-episode sweeps (a transition's has limit 1) stopped to grow the
+    # heap, and, where they stop short of convergence, to rebuild the queue
+    between = [r for planner, r, limit in sweep_stops if limit != 1 and any(planner is m.planner for m in fast.modules)]
+    assert fast.n_modules >= 2 and -1 in between and (episode_backups is None or min(between) < -1)
+    fast.replay([])                                       # nothing to learn
+    with pytest.raises(ValueError, match="transition 0 "):
+        fast.replay([[(0, 0, 0.0, 1, 1.0, False)], [(0, 0, 0.0, 2 * S, 1.0, False)]])
+    assert _state(fast) == _state(slow)                   # a bad row in any episode: nothing learned
+
+
 def test_bad_transitions_raise_and_change_nothing():
     agent = make_agent()
     feed(agent, LEFT, 50, np.random.default_rng(0))

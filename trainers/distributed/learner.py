@@ -19,8 +19,9 @@ Schedule (deterministic, independent of timing and of how many workers there are
   learns from its own trials as the single-process run does;
 - the learner applies batch results strictly in trial order (a batch that returns early waits in a
   buffer): trial ``k``'s experience goes into the master only after that of every trial ``< k``
-  (``program.apply``; modular: each agent's transitions in the order they were observed, gate: the
-  episode's decisions through ``learn_episode``, then circulation); the per-trial records and the
+  (``program.apply_batch``, a batch at a time; modular: each agent's transitions in the order they were
+  observed, trial after trial, in compiled calls, gate: each episode's decisions through
+  ``learn_episode``, then circulation); the per-trial records and the
   program's per-trial logging follow in the same order;
 - so a trial is played on tables that lack at most ``lag * batch <= max_staleness`` earlier trials
   (its *staleness*, logged as ``perf/staleness``): the bound is enforced by not dispatching batch ``j``
@@ -366,8 +367,7 @@ def _run_ray(config, ctx, options: Options, state, start: int, program, shared, 
                 while merged in done_results:  # merge strictly in trial order
                     out = done_results.pop(merged)
                     tm, cm = time.perf_counter(), time.thread_time()
-                    for _trial, _rec, experience in out["results"]:
-                        program.apply(master, experience)
+                    program.apply_batch(master, [experience for _trial, _rec, experience in out["results"]])
                     apply_s += time.perf_counter() - tm
                     apply_cpu_s += time.thread_time() - cm
                     merged += 1

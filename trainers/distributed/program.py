@@ -12,7 +12,8 @@ up), which answers:
 - ``make_env(config, playing=)``: the env of a player (``playing=True``) or of the master.
 - ``master(config, env, shared)``: the master tables, an object with ``export() -> tables`` (a plain
   picklable snapshot: what checkpoints and ``save`` take) and ``load(tables)``;
-  ``apply(master, experience)`` learns one trial's experience into it (the learner calls it in trial order).
+  ``apply(master, experience)`` learns one trial's experience into it; ``apply_batch(master, experiences)``
+  a batch's, in trial order (what the learner calls; default ``apply`` on each in turn).
 - ``publish(master)``: what the workers get of a master version, pickled once by the learner; the
   player's ``load`` takes it. Default ``master.export()``; the modular program publishes the live
   learner objects, which a worker unpickles ready to play in ~1 ms (into the memory of the tables they
@@ -35,8 +36,8 @@ up), which answers:
 The modular program (:data:`MODULAR`): a *trial result* is ``(trial, record, transitions)``, the metrics
 record of the trial and, per learning agent, the semi-Markov transitions ``(s, a, r, s2, tau, done)``
 its ``ModularAgent.observe`` received during the episode, in order (:class:`RecordingTeam`).
-:func:`apply_trial` feeds them to the master team exactly as ``TabularTeam.play_episode`` feeds a live
-agent (``new_episode`` -> ``observe`` each transition -> ``replan(episode_backups)``). A ``ModularAgent``'s
+:func:`apply_trials` feeds a batch of them to the master team exactly as ``TabularTeam.play_episode`` feeds
+a live agent (``new_episode`` -> ``observe`` each transition -> ``replan(episode_backups)``, per trial). A ``ModularAgent``'s
 state depends only on that call sequence (``act`` reads the tables, never writes them), so a master that
 starts from the tables a worker started from ends in exactly the worker's state; in general the master
 is the single-process learner fed every trial's experience in trial order, the experience having been
@@ -109,6 +110,11 @@ class Program(ABC):
     @abstractmethod
     def apply(self, master, experience) -> None:
         """See the module docstring."""
+
+    def apply_batch(self, master, experiences: list) -> None:
+        """Consecutive trials' experience, in trial order: ``apply`` on each unless a program does better."""
+        for experience in experiences:
+            self.apply(master, experience)
 
     def publish(self, master) -> Any:
         """What workers load of this master version (see the module docstring)."""
@@ -209,12 +215,17 @@ def _recorder(agent, log: list):
 
 def apply_trial(team: TabularTeam, transitions: dict[str, np.ndarray]) -> None:
     """Learn one trial's experience into ``team`` (the master) as ``play_episode`` would have."""
+    apply_trials(team, [transitions])
+
+
+def apply_trials(team: TabularTeam, trials: list[dict[str, np.ndarray]]) -> None:
+    """Learn consecutive trials' experience into ``team`` in order, as ``play_episode`` would have: each
+    agent replays every trial (``new_episode``, ``observe`` each transition, ``replan``) in compiled
+    calls (``ModularAgent.replay``; the agents share nothing, so agent by agent is trial by trial)."""
     for name, agent in team.agents.items():
         cfg = team.configs[name]
-        agent.new_episode(clear_window=cfg.clear_window_each_episode)
-        agent.observe_many(transitions.get(name, ()))   # as observing each in turn, in compiled calls
-        if agent.learning:
-            agent.replan(cfg.episode_backups)
+        agent.replay([transitions.get(name, ()) for transitions in trials],
+                     clear_window=cfg.clear_window_each_episode, episode_backups=cfg.episode_backups)
 
 
 class ModularLocal(Local):
@@ -255,6 +266,9 @@ class ModularProgram(Program):
 
     def apply(self, master: TabularTeam, experience) -> None:
         apply_trial(master, experience)
+
+    def apply_batch(self, master: TabularTeam, experiences: list) -> None:
+        apply_trials(master, experiences)
 
     def publish(self, master: TabularTeam) -> dict:
         """The master's ``ModularAgent`` objects themselves: the learner pickles them (in-band, so a
