@@ -215,7 +215,10 @@ class ForwardModel:
 
     # ----------------------------------------------------------------- snapshots
     def export(self) -> dict:
-        sa, s2, c = self.triplets()
+        """Counts and sums; the next-state counts in entry order (the order their (s, a, s') were first
+        seen), from which ``from_snapshot`` rebuilds the entry table as it is."""
+        k = self._n_ent
+        sa, s2, c = self._ent[:k, 0].copy(), self._ent[:k, 1].copy(), self._cnt[:k].copy()
         return {"kind": self.KIND, "n_states": self.n_states, "n_actions": self.n_actions,
                 "prior": self.prior, "total": self.total, "n": self.n.copy(),
                 "r_sum": self.r_sum.copy(), "tau_sum": self.tau_sum.copy(),

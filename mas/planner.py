@@ -264,9 +264,13 @@ class Planner:
 
     # ------------------------------------------------------------- snapshots
     def export(self) -> dict:
+        """Q, V, U, and the sweep state as it is (count weights, argmax table, queue, backups), so that
+        ``from_snapshot`` continues exactly as this planner would: a checkpoint does not perturb a run."""
         return {"kind": self.KIND, "n_states": self.model.n_states, "n_actions": self.model.n_actions,
                 "gamma": self.gamma, "q_init": self.q_init, "n_backups": self.n_backups,
-                "theta": self.theta, "Q": self.Q, "V": self.V, "U": np.array(self._U)}
+                "theta": self.theta, "Q": self.Q, "V": self.V, "U": np.array(self._U),
+                "coef": np.array(self._coef), "best": np.array(self._best), "queued": np.array(self._queued),
+                "queue": self._heap[:self.pending()].copy(), "backups": int(self.backups)}
 
     @classmethod
     def from_snapshot(cls, snapshot: dict, model: ForwardModel) -> "Planner":
@@ -282,9 +286,25 @@ class Planner:
         planner._allocate()
         planner._Q[...] = np.asarray(snap["Q"], dtype=float).reshape(model.n_states, model.n_actions)
         planner._V[:], planner._U[:] = V, U
-        planner.backups = 0
-        planner._rebuild_weights()
-        planner._rebuild_queue()
+        if "queue" in snap:             # the sweep state as exported
+            S, SA = model.n_states, model.n_states * model.n_actions
+            coef, best = np.asarray(snap["coef"], dtype=float), np.asarray(snap["best"], dtype=np.int64)
+            queued, queue = np.asarray(snap["queued"], dtype=float), np.asarray(snap["queue"], dtype=float)
+            if coef.shape != (SA,) or best.shape != (S,) or queued.shape != (S + 1,) or queue.ndim != 2 or \
+                    queue.shape[1] != 2:
+                raise ValueError(f"{cls.KIND} snapshot: coef, best, queued or queue has the wrong shape")
+            if len(queue) and not (0 <= queue[:, 1].min() and queue[:, 1].max() <= S) or \
+                    best.size and not (0 <= best.min() and best.max() < model.n_actions):
+                raise ValueError(f"{cls.KIND} snapshot: queue or best indices out of range")
+            planner._coef[:], planner._best[:], planner._queued[:] = coef, best, queued
+            planner._reserve(len(queue))
+            planner._heap[:len(queue)] = queue
+            planner._ctl[0] = len(queue)
+            planner.backups = int(snap["backups"])
+        else:                           # snapshots from before the sweep state was kept: re-derived
+            planner.backups = 0
+            planner._rebuild_weights()
+            planner._rebuild_queue()
         return planner
 
     def merge(self, other_snapshot: dict, changed=None) -> int:

@@ -68,6 +68,10 @@ def test_workers0_is_exactly_the_single_process_run(tmp_path):
     assert records(tmp_path / "dist") == records(tmp_path / "single")
     assert same(mas.load(tmp_path / "dist" / "tables.mas"), mas.load(tmp_path / "single" / "tables.mas"))
     assert [p.name for p in ckpt.list_checkpoints(tmp_path / "dist")] == ["ckpt-000000016.mas"]  # the final one
+    # checkpoints do not perturb a run (snapshots keep the sweep queue and entry order): any cadence, the same run
+    train_in_process(tmp_path / "every5", 16, Options(workers=0, checkpoint_every=5))
+    assert records(tmp_path / "every5") == records(tmp_path / "single")
+    assert same(mas.load(tmp_path / "every5" / "tables.mas"), mas.load(tmp_path / "single" / "tables.mas"))
 
 
 def test_master_replay_reproduces_the_worker_tables():

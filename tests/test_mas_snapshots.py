@@ -104,6 +104,45 @@ def test_agent_snapshot_resumes_identically():
     np.testing.assert_allclose(agent.modules[1].planner.Q, clone.modules[1].planner.Q)
 
 
+def test_agent_snapshot_round_trip_is_exact_and_keeps_learning_exactly():
+    """``from_snapshot(export())`` restores every table bit for bit, the sweep queue, argmax table and
+    entry order included (so a checkpoint does not perturb a run), and the copy then learns, plans and
+    acts exactly as the original; a snapshot without the sweep state (older files) still loads."""
+    rng = np.random.default_rng(12)
+    left, right = TabularMDP.ring(40, 6, +1), TabularMDP.ring(40, 6, -1)
+    agent = ModularAgent(40, 6, max_modules=2, window=10, patience=10, min_experience=100, n_backups=2)
+    for t in left.transitions(800, rng) + right.transitions(300, rng):
+        agent.observe(*t)
+    assert agent.n_modules == 2 and all(m.planner.pending() > 0 for m in agent.modules)
+    clone = ModularAgent.from_snapshot(pickle.loads(pickle.dumps(agent.export())))
+
+    def tables(a):   # the planner's integer table but for its scratch (touched-state list, running count)
+        out = [m.planner.backups for m in a.modules]
+        for m in a.modules:
+            model, planner, S = m.model, m.planner, m.n_states
+            out += [x.tobytes() for x in (model._stats, model._heads, model._ent[:model._n_ent],
+                                          model._cnt[:model._n_ent], planner._F, planner._I[:2 * S + 1],
+                                          planner._I[3 * S + 2:3 * S + 3], planner._heap[:planner.pending()])]
+        return out
+
+    assert tables(clone) == tables(agent)
+    r1, r2 = np.random.default_rng(9), np.random.default_rng(9)
+    for t in left.transitions(300, rng) + right.transitions(100, rng):
+        assert agent.observe(*t) == clone.observe(*t)
+        assert agent.act(t.s2, 0.2, r1) == clone.act(t.s2, 0.2, r2)
+    assert agent.replan(50) == clone.replan(50) and tables(clone) == tables(agent)
+    old = agent.export()
+    for m in old["modules"]:
+        for key in ("coef", "best", "queued", "queue", "backups"):
+            del m["planner"][key]
+    rebuilt = ModularAgent.from_snapshot(old)
+    np.testing.assert_array_equal(rebuilt.modules[1].planner.Q, agent.modules[1].planner.Q)
+    bad = agent.export()
+    bad["modules"][0]["planner"]["queue"][0, 1] = 41.0      # a state past the terminal
+    with pytest.raises(ValueError, match="queue or best"):
+        ModularAgent.from_snapshot(bad)
+
+
 def test_monolithic_agent_merge_of_halves_equals_all(data):
     whole = trained(ModularAgent, data)
     half = trained(ModularAgent, data[:1000])

@@ -160,12 +160,13 @@ def run(config, ctx, options: Options | None = None) -> dict[str, Any]:
 # ------------------------------------------------------------------------------------------ shared
 def _checkpoint(run_dir: Path, config, options: Options, logger, trials: int, learners: dict,
                 rng_state, mode: str, trial_log) -> Path:
-    """Save a checkpoint; the caller then reloads its tables from ``learners``.
+    """Save a checkpoint of ``learners`` (the tables' ``export()``).
 
-    ``ModularAgent.from_snapshot(export())`` rebuilds the planners' sweep queues, which can change the
-    order of later backups (differences ~1e-17 in Q). Passing every run through the snapshot at each
-    checkpoint makes an uninterrupted run and a killed-and-resumed one identical to the bit; with
-    ``checkpoint_every=0`` (only the final checkpoint) ``workers=0`` is the single-process run exactly.
+    A snapshot restores the tables exactly (``ModularAgent``: the sweep queue, argmax table and entry
+    order too; the gate's tables are plain arrays), so the run goes on with its live tables: a run
+    killed and resumed from a checkpoint ends identical to the bit to an uninterrupted one, and the
+    checkpoint cadence does not change a run (``workers=0`` is the single-process run at any
+    ``checkpoint_every``).
     """
     return ckpt.save_checkpoint(run_dir, {
         "trials": trials, "learners": learners, "rng": rng_state, "mode": mode, "trial_log": trial_log.state(),
@@ -212,10 +213,8 @@ def _run_in_process(config, ctx, options: Options, state, start: int, program, s
                 bar.update()
                 _postfix(bar, logger, k + 1 - start, t0)
                 if _due(options, k, k + 1, config.trials):
-                    tables = local.export()
-                    _checkpoint(run_dir, config, options, logger, k + 1, tables, local.rng_state(), "in-process",
-                                trial_log)
-                    local.load(tables)  # continue from exactly what was saved (see _checkpoint)
+                    _checkpoint(run_dir, config, options, logger, k + 1, local.export(), local.rng_state(),
+                                "in-process", trial_log)
         local.finish(logger, config.trials)
         program.save(run_dir, config, local.export(), shared)
     finally:
@@ -391,9 +390,7 @@ def _run_ray(config, ctx, options: Options, state, start: int, program, shared, 
                     _postfix(bar, logger, last + 1 - start, t0, workers=n_workers)
                     if _due(options, first, last + 1, config.trials):
                         cc = time.thread_time()
-                        tables = master.export()
-                        _checkpoint(run_dir, config, options, logger, last + 1, tables, None, "ray", trial_log)
-                        master.load(tables)
+                        _checkpoint(run_dir, config, options, logger, last + 1, master.export(), None, "ray", trial_log)
                         checkpoint_cpu_s += time.thread_time() - cc
                         checkpoints += 1
         # the loop's own work: not the checkpoints (every checkpoint_every trials and at the end) nor the final save

@@ -272,8 +272,8 @@ class ModularProgram(Program):
 
     def publish(self, master: TabularTeam) -> dict:
         """The master's ``ModularAgent`` objects themselves: the learner pickles them (in-band, so a
-        worker's unpickled arrays are its own and writable); exact copies of the master, sweep queue
-        included, where a snapshot round trip would rebuild the queue."""
+        worker's unpickled arrays are its own and writable): exact copies of the master, as a snapshot
+        round trip is too, but ready to play without rebuilding the entry table."""
         return master.agents
 
     def player(self, config, env, shared) -> RecordingTeam:
