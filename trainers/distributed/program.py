@@ -22,7 +22,9 @@ up), which answers:
 - ``player(config, env, shared)``: what a worker hosts: ``load(tables)`` and ``play(env, trial) ->
   (trial, record, experience)``; it learns from its own trials as the single-process run does, and draws
   trial ``trial``'s action noise from a stream of that trial's own (independent of which worker plays it).
-  ``record`` is the metrics record of the algorithm's single-process run, ``wall_s`` included.
+  ``record`` is the metrics record of the algorithm's single-process run, ``wall_s`` included. It may
+  have ``loads(blob)``, to unpickle a published version its own way (the modular player: into the
+  memory of the tables it replaces); else the worker uses ``pickle.loads``.
 - ``local(config, env, shared)``: the in-process run (``--workers 0``): a player that also has
   ``export()`` and the :class:`Local` hooks (``rng_state`` of a continuing action stream to checkpoint,
   ``finish`` for end-of-run scalars). Default: ``player(...)``, when the per-trial streams make the
