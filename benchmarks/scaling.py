@@ -280,7 +280,7 @@ def measure(config_path: Path, args) -> dict:
         "driver_cpu_ms_per_episode_without_versions": round(1000 * d_ep, 3),
         "driver_wall_outside_wait_ms_per_episode": round(1000 * t_driver_wall, 3),
         "checkpoint_cpu_ms": round(1000 * t_checkpoint, 2),
-        "checkpoint_pct_of_episode_at_default_every": round(100 * t_checkpoint / Options().checkpoint_every / t_ep, 3),
+        "checkpoint_pct_of_episode_every_100": round(100 * t_checkpoint / 100 / t_ep, 3),
         "projection": {n: round(efficiency(n, t_ep, c_call, t_load, t_driver, B), 3) for n in WORKERS},
         "projection_by_batch": {b: {n: round(efficiency(n, t_ep, c_call, t_load, d_ep + t_version / b, b), 3)
                                     for n in WORKERS} for b in BATCHES},
@@ -289,8 +289,6 @@ def measure(config_path: Path, args) -> dict:
 
 def summary(r: dict) -> str:
     """The headline figures of one config and the projection grid, as text."""
-    from trainers.distributed import Options
-
     eps = r["episodes_per_s"]
     lines = [f"{r['config']} (batch {r['batch']}, staleness {r['max_staleness']}; the same trials in all "
              f"three: {r['same_trials_in_all_three']})",
@@ -307,8 +305,8 @@ def summary(r: dict) -> str:
              f"{r['export_put_pct_of_episode']:.2f}; CPU time, wall clock "
              f"{r['circulation_wall_clock_pct_of_episode']:.2f} %); driver "
              f"{r['driver_cpu_ms_per_episode']:.3f} ms per episode of {r['episode_ms']:.2f} ms; a checkpoint "
-             f"{r['checkpoint_cpu_ms']:.1f} ms of driver CPU, {r['checkpoint_pct_of_episode_at_default_every']:.2f} % "
-             f"of an episode at the default checkpoint_every {Options().checkpoint_every} (not in the projection)",
+             f"{r['checkpoint_cpu_ms']:.1f} ms of driver CPU, {r['checkpoint_pct_of_episode_every_100']:.2f} % "
+             f"of an episode every 100 trials (the default per worker; not in the projection)",
              "  projected efficiency (model above); staleness (N - 1) * batch trials:",
              "    batch " + "".join(f"{n:>8}" for n in WORKERS)]
     for b, row in r["projection_by_batch"].items():

@@ -244,7 +244,7 @@ def test_failed_checkpoint_write_keeps_the_previous_one(tmp_path, monkeypatch):
 def test_options_are_validated():
     from trainers.config import ConfigError
 
-    for bad in (dict(workers=-1), dict(batch=0), dict(max_staleness=-2), dict(keep=0)):
+    for bad in (dict(workers=-1), dict(batch=0), dict(max_staleness=-2), dict(keep=0), dict(checkpoint_every=-1)):
         with pytest.raises(ConfigError):
             Options(**bad)
     assert Options(batch=4).lag(3) == 2 and Options(batch=4, max_staleness=5).lag(3) == 1
@@ -254,3 +254,6 @@ def test_options_are_validated():
     assert [Options().schedule(n) for n in (1, 2, 3, 4, 8, 64)] == [(8, 0), (8, 8), (1, 2), (1, 3), (1, 7), (1, 63)]
     assert Options(max_staleness=4).schedule(3) == (2, 4) and Options(max_staleness=0).schedule(4) == (1, 0)
     assert Options(max_staleness=8).schedule(4) == (2, 8) and Options(max_staleness=5).schedule(1) == (8, 5)
+    # checkpoints: by default 100 trials per worker (100 in process), else as given (0: only the final one)
+    assert [Options().checkpoint_interval(n) for n in (0, 1, 2, 64)] == [100, 100, 200, 6400]
+    assert Options(checkpoint_every=7).checkpoint_interval(64) == 7 and Options(checkpoint_every=0).checkpoint_interval(2) == 0

@@ -43,7 +43,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-staleness", type=_nonneg_int, metavar="S", help="most earlier trials a trial's "
                    "tables may lack (default: (workers - 1) * B; B = 8 on 1-2 workers, 1 from 3 on)")
     p.add_argument("--checkpoint-every", type=_nonneg_int, metavar="K",
-                   help="trials between checkpoints (100; 0: only the final one)")
+                   help="trials between checkpoints (default 100 per worker, 100 with --workers 0; 0: only the "
+                        "final one)")
     p.add_argument("--max-restarts", type=_nonneg_int, metavar="R",
                    help="restarts of a dead Ray worker before the run fails (3)")
 

@@ -81,6 +81,7 @@ from trainers.distributed.program import program_for
 
 INLINE_BYTES = 64 * 1024  # below Ray's 100 KB limit for arguments inlined into a task
 DEFAULT_BATCH = 8       # trials per remote call with 1 or 2 workers, and the most a derived batch takes
+CHECKPOINT_TRIALS = 100  # default trials between checkpoints, per worker
 
 
 @dataclass
@@ -91,7 +92,10 @@ class Options:
     address: Optional[str] = None        # None: embedded local Ray; "auto" | "HOST:PORT": join a cluster
     batch: Optional[int] = None          # trials per remote call; None: see schedule()
     max_staleness: Optional[int] = None  # trials; None: see schedule()
-    checkpoint_every: int = 100          # trials between checkpoints (0: none but the final one)
+    # trials between checkpoints (0: none but the final one); None: CHECKPOINT_TRIALS per worker (at least
+    # one worker's worth), so that checkpoints come as often in time and cost the driver the same share of
+    # its work on any number of workers (a checkpoint does not change the run, see _checkpoint)
+    checkpoint_every: Optional[int] = None
     keep: int = 2                        # checkpoints kept
     max_restarts: int = 3                # restarts per worker before the run fails
 
@@ -102,7 +106,7 @@ class Options:
             raise ConfigError(f"--batch: must be >= 1, got {self.batch}")
         if self.max_staleness is not None and self.max_staleness < 0:
             raise ConfigError(f"--max-staleness: must be >= 0, got {self.max_staleness}")
-        if self.checkpoint_every < 0 or self.keep < 1 or self.max_restarts < 0:
+        if (self.checkpoint_every is not None and self.checkpoint_every < 0) or self.keep < 1 or self.max_restarts < 0:
             raise ConfigError("--checkpoint-every >= 0, keep >= 1, max_restarts >= 0 needed")
 
     def schedule(self, workers: int) -> tuple[int, int]:
@@ -116,6 +120,10 @@ class Options:
         if busy <= 1:
             return DEFAULT_BATCH, busy * DEFAULT_BATCH
         return 1, busy
+
+    def checkpoint_interval(self, workers: int) -> int:
+        """Trials between checkpoints on ``workers`` workers (0: only the final one)."""
+        return CHECKPOINT_TRIALS * max(workers, 1) if self.checkpoint_every is None else self.checkpoint_every
 
     def lag(self, workers: int) -> int:
         batch, staleness = self.schedule(workers)
@@ -174,12 +182,11 @@ def _checkpoint(run_dir: Path, config, options: Options, logger, trials: int, le
         "config": dump_config(config), "options": asdict(options)}, keep=options.keep)
 
 
-def _due(options: Options, before: int, after: int, total: int) -> bool:
-    """A checkpoint is due when the merged-trial count crosses a multiple of checkpoint_every (or ends)."""
+def _due(every: int, before: int, after: int, total: int) -> bool:
+    """A checkpoint is due when the merged-trial count crosses a multiple of ``every`` (or ends)."""
     if after >= total:
         return True
-    k = options.checkpoint_every
-    return k > 0 and after // k > before // k
+    return every > 0 and after // every > before // every
 
 
 def _bar(config, start: int):
@@ -197,6 +204,7 @@ def _run_in_process(config, ctx, options: Options, state, start: int, program, s
     run_dir, logger = Path(ctx.run_dir), ctx.logger
     env = program.make_env(config, playing=True)
     local = program.local(config, env, shared)
+    every = options.checkpoint_interval(0)
     if state is not None:
         local.load(state["learners"])
         if state.get("rng") is not None:
@@ -212,7 +220,7 @@ def _run_in_process(config, ctx, options: Options, state, start: int, program, s
                 trial_log.log(logger, trial, rec, experience)
                 bar.update()
                 _postfix(bar, logger, k + 1 - start, t0)
-                if _due(options, k, k + 1, config.trials):
+                if _due(every, k, k + 1, config.trials):
                     _checkpoint(run_dir, config, options, logger, k + 1, local.export(), local.rng_state(),
                                 "in-process", trial_log)
         local.finish(logger, config.trials)
@@ -278,6 +286,7 @@ def _run_ray(config, ctx, options: Options, state, start: int, program, shared, 
             raise ConfigError(f"--workers {n_workers}: the Ray cluster has only {cpus} CPUs")
         B, _staleness = options.schedule(n_workers)
         lag = options.lag(n_workers)
+        every = options.checkpoint_interval(n_workers)
         master = program.master(config, env, shared)  # the master tables (never plays)
         if state is not None:
             master.load(state["learners"])
@@ -388,7 +397,7 @@ def _run_ray(config, ctx, options: Options, state, start: int, program, shared, 
                     logger.scalar("perf/restarts", restarts, last)
                     bar.update(len(out["results"]))
                     _postfix(bar, logger, last + 1 - start, t0, workers=n_workers)
-                    if _due(options, first, last + 1, config.trials):
+                    if _due(every, first, last + 1, config.trials):
                         cc = time.thread_time()
                         _checkpoint(run_dir, config, options, logger, last + 1, master.export(), None, "ray", trial_log)
                         checkpoint_cpu_s += time.thread_time() - cc
