@@ -71,7 +71,8 @@ def save(snapshot: dict, path) -> None:
     fd, tmp = tempfile.mkstemp(prefix=".tmp-" + os.path.basename(path) + "-", dir=directory)
     try:
         with os.fdopen(fd, "wb") as f:
-            f.write(MAGIC + hashlib.sha256(body).digest() + body)
+            f.write(MAGIC + hashlib.sha256(body).digest())
+            f.write(body)                  # apart: no copy of a body of megabytes
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)

@@ -166,9 +166,10 @@ def run(config, ctx, options: Options | None = None) -> dict[str, Any]:
 
 
 # ------------------------------------------------------------------------------------------ shared
-def _checkpoint(run_dir: Path, config, options: Options, logger, trials: int, learners: dict,
+def _checkpoint(run_dir: Path, config_text: str, options: Options, logger, trials: int, learners: dict,
                 rng_state, mode: str, trial_log) -> Path:
-    """Save a checkpoint of ``learners`` (the tables' ``export()``).
+    """Save a checkpoint of ``learners`` (the tables' ``export()``); ``config_text``: ``dump_config(config)``,
+    made once per run (the YAML dump is ~4 ms, a third of what the rest of a 3-on-1 checkpoint costs).
 
     A snapshot restores the tables exactly (``ModularAgent``: the sweep queue, argmax table and entry
     order too; the gate's tables are plain arrays), so the run goes on with its live tables: a run
@@ -179,7 +180,7 @@ def _checkpoint(run_dir: Path, config, options: Options, logger, trials: int, le
     return ckpt.save_checkpoint(run_dir, {
         "trials": trials, "learners": learners, "rng": rng_state, "mode": mode, "trial_log": trial_log.state(),
         "metrics_offset": ckpt.metrics_offset(run_dir), "logger": ckpt.logger_state(logger),
-        "config": dump_config(config), "options": asdict(options)}, keep=options.keep)
+        "config": config_text, "options": asdict(options)}, keep=options.keep)
 
 
 def _due(every: int, before: int, after: int, total: int) -> bool:
@@ -204,7 +205,7 @@ def _run_in_process(config, ctx, options: Options, state, start: int, program, s
     run_dir, logger = Path(ctx.run_dir), ctx.logger
     env = program.make_env(config, playing=True)
     local = program.local(config, env, shared)
-    every = options.checkpoint_interval(0)
+    every, config_text = options.checkpoint_interval(0), dump_config(config)
     if state is not None:
         local.load(state["learners"])
         if state.get("rng") is not None:
@@ -221,7 +222,7 @@ def _run_in_process(config, ctx, options: Options, state, start: int, program, s
                 bar.update()
                 _postfix(bar, logger, k + 1 - start, t0)
                 if _due(every, k, k + 1, config.trials):
-                    _checkpoint(run_dir, config, options, logger, k + 1, local.export(), local.rng_state(),
+                    _checkpoint(run_dir, config_text, options, logger, k + 1, local.export(), local.rng_state(),
                                 "in-process", trial_log)
         local.finish(logger, config.trials)
         program.save(run_dir, config, local.export(), shared)
@@ -286,7 +287,7 @@ def _run_ray(config, ctx, options: Options, state, start: int, program, shared, 
             raise ConfigError(f"--workers {n_workers}: the Ray cluster has only {cpus} CPUs")
         B, _staleness = options.schedule(n_workers)
         lag = options.lag(n_workers)
-        every = options.checkpoint_interval(n_workers)
+        every, config_text = options.checkpoint_interval(n_workers), dump_config(config)
         master = program.master(config, env, shared)  # the master tables (never plays)
         if state is not None:
             master.load(state["learners"])
@@ -399,7 +400,8 @@ def _run_ray(config, ctx, options: Options, state, start: int, program, shared, 
                     _postfix(bar, logger, last + 1 - start, t0, workers=n_workers)
                     if _due(every, first, last + 1, config.trials):
                         cc = time.thread_time()
-                        _checkpoint(run_dir, config, options, logger, last + 1, master.export(), None, "ray", trial_log)
+                        _checkpoint(run_dir, config_text, options, logger, last + 1, master.export(), None, "ray",
+                                    trial_log)
                         checkpoint_cpu_s += time.thread_time() - cc
                         checkpoints += 1
         # the loop's own work: not the checkpoints (every checkpoint_every trials and at the end) nor the final save
