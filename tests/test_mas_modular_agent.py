@@ -356,9 +356,9 @@ def test_replay_equals_new_episode_observe_replan_in_turn(done_p, clear_window, 
     rng = np.random.default_rng(7)
     data, events = _compiled_vs_python_data(done_p, rng)
     # one backup per transition: the queue outgrows 4 (S + 1) entries and is rebuilt
-    fast, slow = [ModularAgent(2 * S, A, max_modules=3, min_experience=100, window=WINDOW, patience=PATIENCE,
-                               patience_window=2 * PATIENCE, gamma=0.9, n_backups=1) for _ in range(2)]
-    slow.compiled = False
+    fast, slow, plain = [ModularAgent(2 * S, A, max_modules=3, min_experience=100, window=WINDOW, patience=PATIENCE,
+                                      patience_window=2 * PATIENCE, gamma=0.9, n_backups=1) for _ in range(3)]
+    slow.compiled = plain.compiled = False         # plain: replay's own Python path
     cuts = sorted(set(rng.integers(1, len(data), size=150).tolist()) | set(events) | {len(data)})
     episodes, start = [], 0
     for stop in cuts:
@@ -368,22 +368,23 @@ def test_replay_equals_new_episode_observe_replan_in_turn(done_p, clear_window, 
     batch: list = []
     for j, (first, rows) in enumerate(episodes + [(len(data), None)]):
         if (first in events or rows is None or len(batch) == 4) and batch:   # a batch ends before each event
-            for agent in (fast, slow):                   # heaps just big enough: the sweeps must grow them
+            for agent in (fast, slow, plain):            # heaps just big enough: the sweeps must grow them
                 for m in agent.modules:
                     m.planner._heap = m.planner._heap[:m.planner.pending() + 2 * S + 2].copy()
-            fast.replay([rows for _, rows in batch], clear_window=clear_window, episode_backups=episode_backups)
+            for agent in (fast, plain):
+                agent.replay([rows for _, rows in batch], clear_window=clear_window, episode_backups=episode_backups)
             for _, chunk in batch:
                 slow.new_episode(clear_window=clear_window)
                 for t in chunk:
                     slow.observe(*t)
                 if slow.learning:
                     slow.replan(episode_backups)
-            assert _state(fast) == _state(slow), f"episodes up to {j}"
+            assert _state(fast) == _state(slow) == _state(plain), f"episodes up to {j}"
             batch = []
         if rows is None:
             break
         if first in events:
-            _apply((fast, slow), events[first])
+            _apply((fast, slow, plain), events[first])
         batch.append((first, rows))
     # the compiled replay's own between-episode sweeps (a transition's has limit 1) stopped to grow the
     # heap, and, where they stop short of convergence, to rebuild the queue
