@@ -47,12 +47,14 @@ def _train(n: int) -> tuple[float, float, int, float]:
     return learner, env_s, steps, wall
 
 
-def _breakdown(n: int) -> dict[str, float]:
+def _breakdown(n: int) -> tuple[dict[str, float], dict[str, int]]:
     """Seconds per part of the learner time, from a second run with timers around the learner's calls
     (observe: model update, planning, module selection and assignment; act: the epsilon-greedy action;
-    discretize; replan: the between-episode sweep); the rest is the team's per-step loop."""
+    discretize; replan: the between-episode sweep); the rest is the team's per-step loop. Also the
+    number of calls of each (the loop's: env steps)."""
     clock = time.perf_counter
     spent = dict.fromkeys(("observe", "act", "replan", "discretize"), 0.0)
+    calls = dict.fromkeys(spent, 0)
     originals = []
 
     def timed(cls, attr, key):
@@ -63,6 +65,7 @@ def _breakdown(n: int) -> dict[str, float]:
             t = clock()
             out = fn(*args, **kwargs)
             spent[key] += clock() - t
+            calls[key] += 1
             return out
         setattr(cls, attr, wrapper)
 
@@ -70,12 +73,13 @@ def _breakdown(n: int) -> dict[str, float]:
         timed(ModularAgent, attr, attr)
     timed(Discretizer, "__call__", "discretize")
     try:
-        learner, _, _, _ = _train(n)
+        learner, _, steps, _ = _train(n)
     finally:
         for cls, attr, fn in originals:
             setattr(cls, attr, fn)
     spent["loop"] = learner - sum(spent.values())
-    return spent
+    calls["loop"] = steps
+    return spent, calls
 
 
 def learner_fraction(trials: int | None) -> None:
@@ -86,13 +90,15 @@ def learner_fraction(trials: int | None) -> None:
     print(f"  learner time per trial  {1e3 * learner / n:8.2f} ms")
     print(f"  learner / env           {learner / env_s:8.2%}   (target <= 5 %)")
     print(f"  wall                    {wall:8.1f} s")
-    parts = _breakdown(n)
+    parts, calls = _breakdown(n)
     total = sum(parts.values())
-    print("  where the learner time goes (a second run with timers around each call; shares of its learner time):")
+    print("  where the learner time goes (a second run with timers around each call; shares of its learner time,")
+    print("  and per call, timer included; the loop per env step):")
     for key, label in (("observe", "observe (model update, planning, module selection)"),
                        ("replan", "replan between episodes"), ("act", "act (epsilon-greedy)"),
                        ("discretize", "discretize"), ("loop", "the team's per-step loop")):
-        print(f"    {label:52s} {parts[key] / total:6.1%}   ~{parts[key] / total * learner / env_s:6.2%} of env")
+        print(f"    {label:52s} {parts[key] / total:6.1%}   ~{parts[key] / total * learner / env_s:6.2%} of env   "
+              f"{1e6 * parts[key] / max(calls[key], 1):6.2f} us x {calls[key] / n:5.1f} per trial")
 
 
 def fig7_wall(workers: int) -> None:
