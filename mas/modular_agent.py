@@ -22,7 +22,8 @@ change (nearly every transition unexplained, with the odd explained one between)
 runs of novel states of a module still exploring, which a strict run length confuses with it.
 Spawning is allowed only while ``n_modules < max_modules``, no restriction is active, and *every*
 existing module has learned at least ``min_experience`` transitions: early in learning all models
-predict badly, and the paper (§2.5) shows that assigning modules then yields inconsistent selection.  A monolithic agent is ``max_modules=1``.
+predict badly, and the paper (§2.5) shows that assigning modules then yields inconsistent selection.
+A monolithic agent is ``max_modules=1``.
 
 ``restrict`` limits which modules the gate may pick (Table 1: a player fixed to LM0, LM1 or both);
 ``learning = False`` keeps selection running but freezes the tables (evaluation);
@@ -266,12 +267,8 @@ class ModularAgent:
             if scored:
                 self.last_prediction_error = 1.0 - math.exp(ll)
             self._set_selected(selected)
-            if stop != ROW:
-                self.steps += scored
-            if stop == DONE:
-                return
             if stop == ROW:                # row pos[1] was scored and the module selected; Python finishes it
-                self.steps += scored - 1   # (the row counts once learned, as in observe)
+                self.steps += scored - 1   # (it counts once learned, as in observe)
                 if code == PYTHON:
                     s, a, r, s2, tau, done = T[pos[1]].tolist()
                     self._learn(Transition(int(s), int(a), r, int(s2), tau, bool(done)))
@@ -279,9 +276,12 @@ class ModularAgent:
                     modules[k].planner._finish(result, modules[k].planner.n_backups)
                 self.steps += 1
                 pos[1] += 1
-            else:                          # module k's sweep needs a bigger heap or a rebuilt queue
-                modules[k].planner._finish(result, limit)
-                pos[2] += 1
+                continue
+            self.steps += scored
+            if stop == DONE:
+                return
+            modules[k].planner._finish(result, limit)   # module k's sweep needs a bigger heap or a new queue
+            pos[2] += 1
 
     def _checked_rows(self, transitions) -> np.ndarray:
         if isinstance(transitions, np.ndarray):

@@ -290,11 +290,10 @@ class Planner:
             S, SA = model.n_states, model.n_states * model.n_actions
             coef, best = np.asarray(snap["coef"], dtype=float), np.asarray(snap["best"], dtype=np.int64)
             queued, queue = np.asarray(snap["queued"], dtype=float), np.asarray(snap["queue"], dtype=float)
-            if coef.shape != (SA,) or best.shape != (S,) or queued.shape != (S + 1,) or queue.ndim != 2 or \
-                    queue.shape[1] != 2:
+            if coef.shape != (SA,) or best.shape != (S,) or queued.shape != (S + 1,) or queue.shape[1:] != (2,):
                 raise ValueError(f"{cls.KIND} snapshot: coef, best, queued or queue has the wrong shape")
-            if len(queue) and not (0 <= queue[:, 1].min() and queue[:, 1].max() <= S) or \
-                    best.size and not (0 <= best.min() and best.max() < model.n_actions):
+            states = queue[:, 1]                # queued states: 0..S (S, the terminal)
+            if np.any((states < 0) | (states > S)) or np.any((best < 0) | (best >= model.n_actions)):
                 raise ValueError(f"{cls.KIND} snapshot: queue or best indices out of range")
             planner._coef[:], planner._best[:], planner._queued[:] = coef, best, queued
             planner._reserve(len(queue))

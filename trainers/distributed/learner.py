@@ -92,9 +92,9 @@ class Options:
     address: Optional[str] = None        # None: embedded local Ray; "auto" | "HOST:PORT": join a cluster
     batch: Optional[int] = None          # trials per remote call; None: see schedule()
     max_staleness: Optional[int] = None  # trials; None: see schedule()
-    # trials between checkpoints (0: none but the final one); None: CHECKPOINT_TRIALS per worker (at least
-    # one worker's worth), so that checkpoints come as often in time and cost the driver the same share of
-    # its work on any number of workers (a checkpoint does not change the run, see _checkpoint)
+    # trials between checkpoints (0: none but the final one); None: CHECKPOINT_TRIALS per worker (that many
+    # in process), so that checkpoints come as often in time and cost the driver the same share of its
+    # work on any number of workers (a checkpoint does not change the run, see _checkpoint)
     checkpoint_every: Optional[int] = None
     keep: int = 2                        # checkpoints kept
     max_restarts: int = 3                # restarts per worker before the run fails
