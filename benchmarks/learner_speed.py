@@ -5,8 +5,10 @@
    prioritized-sweeping planning, module selection and assignment, the between-episode replan)
    and the env time (everything else in ``TabularTeam.play_episode``: reset, physics, sensors),
    both measured in the same run. Target: learner / env <= 5 %. A second run with timers around
-   the learner's calls splits the learner time into observe (model update, planning, module
-   selection), the between-episode replan, act, discretize and the team's per-step loop.
+   the learner's calls splits the learner time into the compiled decisions (model update, planning,
+   module selection, the next action: ``mas.play``), what Python finishes of them, the per-step
+   discretise-and-hold call (``mas.holding``), the episode's start and end, the between-episode
+   replan and the team's per-step loop.
 2. The wall time of the four Fig. 7 runs (one seed each) on ``--workers`` processes (default 2),
    as ``mas reproduce fig7 --seeds 1`` runs them (TensorBoard off). Target: <= 2 minutes on 2 cores.
 
@@ -26,7 +28,7 @@ sys.path.insert(0, str(ROOT))
 from trainers.config import load_config  # noqa: E402
 from trainers.games import make_env  # noqa: E402
 from trainers.tabular import TabularTeam, episode_seed  # noqa: E402
-from mas import Discretizer, ModularAgent  # noqa: E402
+from mas import ModularAgent  # noqa: E402
 
 
 def _train(n: int) -> tuple[float, float, int, float]:
@@ -49,34 +51,42 @@ def _train(n: int) -> tuple[float, float, int, float]:
 
 def _breakdown(n: int) -> tuple[dict[str, float], dict[str, int]]:
     """Seconds per part of the learner time, from a second run with timers around the learner's calls
-    (observe: model update, planning, module selection and assignment; act: the epsilon-greedy action;
-    discretize; replan: the between-episode sweep); the rest is the team's per-step loop. Also the
-    number of calls of each (the loop's: env steps)."""
-    clock = time.perf_counter
-    spent = dict.fromkeys(("observe", "act", "replan", "discretize"), 0.0)
-    calls = dict.fromkeys(spent, 0)
-    originals = []
+    (decide: the compiled decision, i.e. model update, planning, module selection and the next action;
+    resolve: what Python finishes of one (module assignment, table growth); advance: discretising and
+    holding, every env step; open/close: an episode's start and end; replan: the between-episode
+    sweep); the rest is the team's per-step loop. Also the number of calls of each (the loop's: env steps)."""
+    import mas.holding
+    import mas.play
+    from mas.play import Play
 
-    def timed(cls, attr, key):
-        fn = getattr(cls, attr)
-        originals.append((cls, attr, fn))
+    clock = time.perf_counter
+    spent = dict.fromkeys(("decide", "resolve", "advance", "open/close", "replan"), 0.0)
+    calls = dict.fromkeys(spent, 0)
+    restore = []
+
+    def timed(owner, attr, key, count=True):
+        fn = getattr(owner, attr)
+        restore.append((owner, attr, fn))
 
         def wrapper(*args, **kwargs):
             t = clock()
             out = fn(*args, **kwargs)
             spent[key] += clock() - t
-            calls[key] += 1
+            calls[key] += count
             return out
-        setattr(cls, attr, wrapper)
+        setattr(owner, attr, wrapper)
 
-    for attr in ("observe", "act", "replan"):
-        timed(ModularAgent, attr, attr)
-    timed(Discretizer, "__call__", "discretize")
+    timed(mas.play, "_decide", "decide")       # bound into each Play's partial, so patched before any exists
+    timed(mas.holding, "_advance", "advance")
+    timed(Play, "resolve", "resolve")
+    timed(Play, "open", "open/close")
+    timed(Play, "close", "open/close", count=False)
+    timed(ModularAgent, "replan", "replan")
     try:
         learner, _, steps, _ = _train(n)
     finally:
-        for cls, attr, fn in originals:
-            setattr(cls, attr, fn)
+        for owner, attr, fn in restore:
+            setattr(owner, attr, fn)
     spent["loop"] = learner - sum(spent.values())
     calls["loop"] = steps
     return spent, calls
@@ -94,9 +104,10 @@ def learner_fraction(trials: int | None) -> None:
     total = sum(parts.values())
     print("  where the learner time goes (a second run with timers around each call; shares of its learner time,")
     print("  and per call, timer included; the loop per env step):")
-    for key, label in (("observe", "observe (model update, planning, module selection)"),
-                       ("replan", "replan between episodes"), ("act", "act (epsilon-greedy)"),
-                       ("discretize", "discretize"), ("loop", "the team's per-step loop")):
+    for key, label in (("decide", "decide (model update, planning, selection, action)"),
+                       ("resolve", "resolve (assignment, growth: Python)"), ("replan", "replan between episodes"),
+                       ("advance", "advance (discretise, hold)"), ("open/close", "episode open / close"),
+                       ("loop", "the team's per-step loop")):
         print(f"    {label:52s} {parts[key] / total:6.1%}   ~{parts[key] / total * learner / env_s:6.2%} of env   "
               f"{1e6 * parts[key] / max(calls[key], 1):6.2f} us x {calls[key] / n:5.1f} per trial")
 

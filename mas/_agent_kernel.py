@@ -22,7 +22,8 @@ import math
 
 from numba import njit
 
-from mas._sweep import _count, _drain, _find, update
+from mas import _rng
+from mas._sweep import _count, _drain, _find, greedy, nth_best, update
 
 TRAINED, NOT_TRAINED, PYTHON = 0, 1, 2
 DONE, ROW, SWEEP = 0, 1, 2   # replay_seq: finished; a row, or a module's sweep, needs Python
@@ -107,6 +108,51 @@ def observe_one(mods, n_ents, wt, wll, wknown, wpos, allowed, s, a, r, s2, x, ta
     """``_step`` as one call from Python (the play loop's transition)."""
     return _step(mods, n_ents, wt, wll, wknown, wpos, allowed, s, a, r, s2, x, tau, done, selected, lock, learning,
                  may_spawn, pending, consts)
+
+
+@njit(cache=True)
+def exploration_rate(explore, n):
+    """``explore`` = (epsilon, epsilon_min, halflife): epsilon_min + (epsilon - epsilon_min) * h / (h + n)
+    for a module of experience n, or epsilon itself when epsilon_min is nan (a constant rate)."""
+    e0, e_min, h = explore[0], explore[1], explore[2]
+    if math.isnan(e_min):
+        return e0
+    return e_min + (e0 - e_min) * h / (h + n)
+
+
+@njit(cache=True)
+def act_one(F, s, A, e, st):
+    """``ModularAgent.act`` of hard selection on the module's Q (``F``), drawing from the PCG64 state ``st``
+    (``mas._rng``) as the Python act draws from the Generator: random() < e explores, integers(A); else the
+    greedy action, ties broken by integers(ties)."""
+    if e > 0 and _rng.random(st) < e:
+        return _rng.integers(st, A)
+    best, ties = greedy(F, s, A)
+    if ties == 1:
+        return best
+    return nth_best(F, s, A, _rng.integers(st, ties))
+
+
+@njit(cache=True)
+def observe_act(mods, n_ents, totals, wt, wll, wknown, wpos, allowed, s, a, r, s2, tau, done, act, selected, lock,
+                learning, spawn_open, pending, consts, explore, st):
+    """``_step`` (``observe``), then, with ``act`` (and not ``done``), ``act_one`` at s2 for the module selected after it, at
+    the exploration rate of its experience (``totals``, kept in place). Returns ``_step``'s tuple with
+    the action last: -1 when not acted (no ``act``, or Python must finish the step first: ``code``
+    PYTHON, or ``result`` < 0 for ``Planner._finish``), -2 for an invalid transition (nothing done)."""
+    S, A = mods[0][6].shape[1], mods[0][6].shape[2]
+    if not (0 <= s < S and 0 <= a < A and tau > 0 and (done or 0 <= s2 < S)):
+        return selected, lock, 0.0, NOT_TRAINED, selected, 0, -2
+    may_spawn = spawn_open and totals[:len(mods)].min() >= consts[8]
+    selected, lock, ll, code, k, result = _step(mods, n_ents, wt, wll, wknown, wpos, allowed, s, a, r, s2,
+                                                S if done else s2, tau, done, selected, lock, learning, may_spawn,
+                                                pending, consts)
+    if code == TRAINED:
+        totals[k] += 1.0
+    action = -1
+    if act and not done and (code == NOT_TRAINED or (code == TRAINED and result >= 0)):
+        action = act_one(mods[selected][0], s2, A, exploration_rate(explore, totals[selected]), st)
+    return selected, lock, ll, code, k, result, action
 
 
 @njit(cache=True)

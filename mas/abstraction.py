@@ -117,9 +117,10 @@ class Discretizer:
 _SIG = "int64({}[::1], int64[:, ::1], float64[::1])"
 
 
-@njit([_SIG.format("float32"), _SIG.format("float64")], cache=True)
-def _state_index(obs, meta, edges):
-    """``Discretizer.__call__`` compiled: per feature its bin (as ``feature_bins``), mixed radix."""
+@njit(cache=True)
+def state_of(obs, meta, edges):
+    """The state index of ``obs`` from a Discretizer's ``_meta`` and ``_edges``: per feature its bin (as
+    ``feature_bins``), mixed radix; for other kernels (``mas.holding``)."""
     pi, two_pi = math.pi, 2.0 * math.pi
     s = 0
     for f in range(meta.shape[0]):
@@ -140,3 +141,9 @@ def _state_index(obs, meta, edges):
                 a = mid + 1
         s = s * n + (a - lo)
     return s
+
+
+@njit([_SIG.format("float32"), _SIG.format("float64")], cache=True)
+def _state_index(obs, meta, edges):
+    """``Discretizer.__call__`` compiled."""
+    return state_of(obs, meta, edges)

@@ -43,13 +43,28 @@ import math
 
 import numpy as np
 
-from mas._agent_kernel import DONE, PYTHON, ROW, TRAINED, first_bad_row, observe_one, replay_seq
+from mas._agent_kernel import DONE, PYTHON, ROW, TRAINED, first_bad_row, observe_act, observe_one, replay_seq
+from mas._rng import ArrayRNG
 from mas._snapshot import check_index, expect
 from mas.forward_model import Transition
 from mas.matching import match_modules
 from mas.module import LearningModule
 from mas.planner import greedy_index
 from mas.selection import ReliabilityWindow, choose, score_transition
+
+def exploration_rate(epsilon: float, epsilon_min: float | None, halflife: float, n: float) -> float:
+    """The exploration rate of a module of experience ``n`` (transitions learned): epsilon_min +
+    (epsilon - epsilon_min) * halflife / (halflife + n), so a newly assigned module explores afresh;
+    ``epsilon`` itself when ``epsilon_min`` is None. ``mas._agent_kernel.exploration_rate`` compiled."""
+    if epsilon_min is None:
+        return epsilon
+    return epsilon_min + (epsilon - epsilon_min) * halflife / (halflife + n)
+
+
+def exploration(epsilon: float, epsilon_min: float | None = None, halflife: float = 1.0) -> np.ndarray:
+    """``exploration_rate``'s parameters as ``ModularAgent.observe_act`` takes them."""
+    return np.array([epsilon, math.nan if epsilon_min is None else epsilon_min, halflife], dtype=np.float64)
+
 
 _STATE = ("selected", "allowed", "learning", "streak", "lock", "steps", "spawn_steps",
           "last_prediction_error", "resp")
@@ -159,6 +174,9 @@ class ModularAgent:
         With ``done`` the transition ends in the absorbing terminal and ``s2`` is ignored (may be None).
         Hard selection runs as one compiled call (``mas._agent_kernel``) unless ``compiled`` is off.
         """
+        return self._observe(s, a, r, s2, tau, done)
+
+    def _observe(self, s, a, r, s2, tau: float = 1.0, done: bool = False) -> int:
         s, a = check_index(s, self.n_states, "s"), check_index(a, self.n_actions, "a")
         r, tau, done = float(r), float(tau), bool(done)
         if done:
@@ -179,6 +197,42 @@ class ModularAgent:
         self.steps += 1
         return self.selected
 
+    def observe_act(self, s, a, r, s2, tau: float, done: bool, act: bool, explore: np.ndarray,
+                    rng_state: np.ndarray) -> tuple[int, int]:
+        """``observe`` the transition, then, with ``act`` (not ``done``), ``act(s2)`` at the exploration rate the selected
+        module's experience gives (``explore`` = (epsilon, epsilon_min, halflife), epsilon_min nan for a
+        constant rate: ``exploration_rate``), drawing from ``rng_state``, a numpy PCG64 state of
+        ``mas._rng.state_of`` (advanced in place exactly as the Generator would be).
+
+        The play loop's decision: with hard selection one compiled call. Returns (the selected module,
+        the action; -1 without ``act``)."""
+        r, tau, s2 = float(r), float(tau), -1 if s2 is None else s2
+        if not (self.compiled and self.selection == "hard"):
+            selected = self._observe(s, a, r, s2, tau, done)
+            return selected, self._act_after(s2, act and not done, explore, rng_state)
+        modules, w, n_ents, totals = self.modules, self._window, self._n_ents, self._totals
+        for k, m in enumerate(modules):
+            n_ents[k], totals[k] = m.model._n_ent, m.model.total
+        selected, self.lock, ll, code, k, result, action = observe_act(
+            tuple([m.arrays() for m in modules]), n_ents, totals, w._t, w._ll, w._known, w._pos,
+            self._allowed_or_all(), s, a, r, s2, tau, done, act, self.selected, self.lock,
+            self.learning, self.assign_modules and len(modules) < self.max_modules and self.allowed is None,
+            len(self._pending), self._consts, explore, rng_state)
+        if action == -2:
+            self._observe(s, a, r, s2, tau, done)   # raises naming the bad argument
+            raise AssertionError("unreachable: the kernel refused a transition observe accepts")
+        self._after_step(ll, selected, code, k, result, Transition(s, a, r, s2, tau, bool(done)))
+        if action < 0:
+            action = self._act_after(s2, act and not done, explore, rng_state)
+        return self.selected, action
+
+    def _act_after(self, s2, act: bool, explore: np.ndarray, rng_state: np.ndarray) -> int:
+        if not act:
+            return -1
+        e0, e_min, h = (float(x) for x in explore)
+        return self.act(s2, exploration_rate(e0, None if math.isnan(e_min) else e_min, h,
+                                             self.modules[self.selected].experience), ArrayRNG(rng_state))
+
     def _allowed_or_all(self) -> np.ndarray:
         if self._allowed_ids is not None:
             return self._allowed_ids
@@ -196,17 +250,22 @@ class ModularAgent:
             tuple([m.arrays() for m in modules]), n_ents, w._t, w._ll, w._known, w._pos, self._allowed_or_all(),
             s, a, r, s2, self.n_states if done else s2, tau, done, self.selected, self.lock, self.learning,
             self._may_spawn(), len(self._pending), self._consts)
+        self._after_step(ll, selected, code, k, result, Transition(s, a, r, s2, tau, done))
+        return self.selected
+
+    def _after_step(self, ll: float, selected: int, code: int, k: int, result: int, t: Transition) -> None:
+        """Python's part of a compiled step: the prediction error, the selection, the trained module's
+        bookkeeping (and a sweep to finish), or the whole learning step (``code`` PYTHON)."""
         self.last_prediction_error = 1.0 - math.exp(ll)
         self._set_selected(selected)
         if code == TRAINED:
-            module = modules[k]
-            module.model._n_ent = int(n_ents[k])
+            module = self.modules[k]
+            module.model._n_ent = int(self._n_ents[k])
             module.model.total += 1.0
             module.planner._finish(result, module.planner.n_backups)
         elif code == PYTHON:
-            self._learn(Transition(s, a, r, s2, tau, done))   # may assign a new module and select it
+            self._learn(t)   # may assign a new module and select it
         self.steps += 1
-        return self.selected
 
     def _set_selected(self, selected: int) -> None:
         if selected != self.selected:

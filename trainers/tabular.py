@@ -10,7 +10,6 @@ config does not list play action 0 (in these games: "follow the script").
 
 from __future__ import annotations
 
-from collections import Counter
 from dataclasses import dataclass, field
 import math
 import time
@@ -20,6 +19,10 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from mas import Discretizer, ModularAgent
+from mas._rng import restore, state_of
+from mas.holding import Holder
+from mas.modular_agent import exploration
+from mas.play import Play
 from trainers.config import StrictModel
 
 
@@ -115,21 +118,6 @@ class EpisodeStats:
     env_s: float = 0.0
 
 
-class _Slot:
-    """One learner's state within an episode (attributes, not dict lookups: this is the per-step loop)."""
-
-    __slots__ = ("name", "agent", "discretize", "config", "fixed_epsilon", "state", "held", "used", "acted",
-                 "errors")
-
-    def __init__(self, name, agent, discretize, config, fixed_epsilon, state):
-        self.name, self.agent, self.discretize, self.config = name, agent, discretize, config
-        self.fixed_epsilon, self.state = fixed_epsilon, state
-        self.held = None              # [action, reward so far, duration so far, env steps] while held
-        self.used = Counter()         # selected module -> observed transitions
-        self.acted = [0] * agent.n_actions   # env steps per action
-        self.errors = []              # prediction errors of the observed transitions
-
-
 class TabularTeam:
     """The learning agents of one game, each a Discretizer + ModularAgent."""
 
@@ -147,7 +135,11 @@ class TabularTeam:
                 raise ValueError(f"algo.learners.{name}.state: {err}") from err
             self.discretizers[name] = disc
             self.agents[name] = ModularAgent(disc.n_states, env.action_space(name).n, **cfg.agent_kwargs())
+        self._plays: dict[str, Play] = {}
+        self.record = False             # keep each episode's observed transitions (last_transitions)
+        self.last_transitions: dict[str, np.ndarray] | None = None
         self.rng = np.random.default_rng(np.random.SeedSequence((seed, 0x7AB)))
+        self._rng_state = np.zeros(6, dtype=np.uint64)
         self.frame_dt = env.world.params.frame_dt
 
     def set_learning(self, learning: bool) -> None:
@@ -168,76 +160,82 @@ class TabularTeam:
 
     def play_episode(self, env, seed: int, options: dict | None = None,
                      epsilon: dict[str, float] | None = None) -> EpisodeStats:
-        """One episode; learners observe (and learn, if learning) every transition."""
+        """One episode; learners observe (and learn, if learning) every transition.
+
+        Per env step each learner's ``Holder`` advances in one compiled call; when its hold ends, one
+        ``Play.decide`` call learns the transition and picks the next action, drawing from this team's
+        generator through its PCG64 state (``mas._rng``: the Generator's own draws)."""
         clock = time.perf_counter
         t0 = clock()
-        learner_s = 0.0
         obs, info = env.reset(seed=seed, options=options)
-        t = clock()
-        slots = []
-        for name, agent in self.agents.items():
-            cfg = self.configs[name]
-            agent.new_episode(clear_window=cfg.clear_window_each_episode)
-            disc = self.discretizers[name]
-            slots.append(_Slot(name, agent, disc, cfg, None if epsilon is None else epsilon.get(name), disc(obs[name])))
-        rng, frame_dt = self.rng, self.frame_dt
-        frames = steps = 0
-        last: dict[str, Any] = {}
-        learner_s += clock() - t
-        while env.agents:
-            t = clock()
+        env_s = clock() - t0
+        rng_state = state_of(self.rng, self._rng_state)
+        plays = []
+        try:
             actions = dict.fromkeys(env.agents, 0)
-            for slot in slots:
-                held = slot.held
-                if held is None:
-                    agent, cfg, fixed = slot.agent, slot.config, slot.fixed_epsilon
-                    e = cfg.epsilon if fixed is None else fixed
-                    if fixed is None and cfg.epsilon_min is not None:
-                        n = agent.modules[agent.selected].experience
-                        e = cfg.epsilon_min + (cfg.epsilon - cfg.epsilon_min) * cfg.epsilon_halflife / (
-                            cfg.epsilon_halflife + n)
-                    held = slot.held = [agent.act(slot.state, e, rng), 0.0, 0.0, 0]
-                actions[slot.name] = held[0]
-                slot.acted[held[0]] += 1
-            t1 = clock()
-            obs, rewards, terms, truncs, infos = env.step(actions)
-            t2 = clock()
-            last = infos[env.possible_agents[0]]
-            frames += last["frames"]
-            steps += 1
-            tau = last["frames"] * frame_dt
-            ended = not env.agents
-            for slot in slots:
-                name, held = slot.name, slot.held
-                held[1] += float(rewards[name])
-                held[2] += tau
-                held[3] += 1
-                s2 = slot.discretize(obs[name])
-                if s2 == slot.state and not ended and held[3] < slot.config.hold:
-                    continue  # same abstract state: keep the action going
-                agent = slot.agent
-                slot.used[agent.observe(slot.state, held[0], held[1], s2, held[2], bool(terms[name]))] += 1
-                if not math.isnan(agent.last_prediction_error):
-                    slot.errors.append(agent.last_prediction_error)
-                slot.state, slot.held = s2, None
-            learner_s += (t1 - t) + (clock() - t2)
-        used = {slot.name: slot.used for slot in slots}
-        acted = {slot.name: slot.acted for slot in slots}
-        errors = {slot.name: slot.errors for slot in slots}
-        t = time.perf_counter()
+            for name, agent in self.agents.items():
+                cfg = self.configs[name]
+                agent.new_episode(clear_window=cfg.clear_window_each_episode)
+                play = self._play(name)
+                fixed = None if epsilon is None else epsilon.get(name)
+                play.explore[:] = exploration(cfg.epsilon if fixed is None else fixed,
+                                              cfg.epsilon_min if fixed is None else None, cfg.epsilon_halflife)
+                actions[name] = play.open(self.discretizers[name](obs[name]))
+                plays.append((name, play.holder.advance, play))
+            frame_dt, first = self.frame_dt, env.possible_agents[0]
+            frames = steps = 0
+            while True:
+                t1 = clock()
+                obs, rewards, terms, truncs, infos = env.step(actions)
+                env_s += clock() - t1
+                last = infos[first]
+                frames += last["frames"]
+                steps += 1
+                tau = last["frames"] * frame_dt
+                ended = not env.agents
+                for name, advance, play in plays:
+                    s2 = advance(obs[name], float(rewards[name]), tau, ended)
+                    if s2 < 0:
+                        continue   # same abstract state: keep the action going
+                    done = bool(terms[name])
+                    action = play.decide(s2, done, not ended)   # (rebound when Python resolves a step)
+                    if action < -1:
+                        action = play.resolve(action, s2, done, not ended)
+                    actions[name] = action
+                if ended:
+                    break
+        finally:
+            for _, _, play in plays:
+                play.close()
+            restore(rng_state, self.rng)
         for name, agent in self.agents.items():
             if agent.learning:
                 agent.replan(self.configs[name].episode_backups)  # propagate the outcome between episodes
-        learner_s += time.perf_counter() - t
-        per_agent = {}
+        learner_s = clock() - t0 - env_s
+        self.last_transitions = {name: play.transitions() for name, _, play in plays} if self.record else None
+        used = {name: play for name, _, play in plays}
+        per_agent, acted = {}, {}
         for name, agent in self.agents.items():
+            play = used[name]
+            most, errors = play.most_used(), play.errors()
             per_agent[name] = {
-                "module": used[name].most_common(1)[0][0] if used[name] else agent.selected,
-                "module_steps": [used[name][k] for k in range(agent.n_modules)],
+                "module": agent.selected if most is None else most,
+                "module_steps": play.used()[:agent.n_modules],
                 "n_modules": agent.n_modules,
                 "reliability": [round(r, 6) for r in agent.reliabilities()],
-                "prediction_error": round(float(np.mean(errors[name])), 6) if errors[name] else None,
+                "prediction_error": round(float(np.mean(errors)), 6) if errors else None,
             }
+            acted[name] = play.holder.acted
         return EpisodeStats(outcome=last["outcome"], passes=int(last.get("passes", 0)), frames=frames, steps=steps,
                             info=last, agents=per_agent, actions=acted, learner_s=learner_s,
                             env_s=time.perf_counter() - t0 - learner_s)
+
+    def _play(self, name: str) -> Play:
+        """The learner's ``Play`` (made again when its agent was replaced, e.g. by ``load``)."""
+        play = self._plays.get(name)
+        if play is None or play.agent is not self.agents[name]:
+            agent = self.agents[name]
+            play = self._plays[name] = Play(agent, Holder(self.discretizers[name], agent.n_actions,
+                                                          self.configs[name].hold),
+                                            exploration(0.0), self._rng_state)
+        return play

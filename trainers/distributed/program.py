@@ -37,7 +37,7 @@ up), which answers:
 
 The modular program (:data:`MODULAR`): a *trial result* is ``(trial, record, transitions)``, the metrics
 record of the trial and, per learning agent, the semi-Markov transitions ``(s, a, r, s2, tau, done)``
-its ``ModularAgent.observe`` received during the episode, in order (:class:`RecordingTeam`).
+its ``ModularAgent`` observed during the episode, in order (:class:`RecordingTeam`, from ``mas.play.Play``'s log).
 :func:`apply_trials` feeds a batch of them to the master team exactly as ``TabularTeam.play_episode`` feeds
 a live agent (``new_episode`` -> ``observe`` each transition -> ``replan(episode_backups)``, per trial). A ``ModularAgent``'s
 state depends only on that call sequence (``act`` reads the tables, never writes them), so a master that
@@ -161,18 +161,16 @@ def record_fields(trial: int, stats) -> dict[str, Any]:
 
 
 class RecordingTeam:
-    """A ``TabularTeam`` whose agents log every ``observe`` call (the experience shipped to the learner)."""
+    """A ``TabularTeam`` that keeps each episode's observed transitions (the experience shipped to the learner)."""
 
     def __init__(self, env, config):
         self.config = config
         self.team = TabularTeam(env, config.algo.learners, config.seed)
-        self.log: dict[str, list[Transition]] = {}
+        self.team.record = True   # each episode's observed transitions (TabularTeam.last_transitions)
         self._wrap()
 
     def _wrap(self) -> None:
-        self.log = {name: [] for name in self.team.agents}
-        for name, agent in self.team.agents.items():
-            agent.observe = _recorder(agent, self.log[name])
+        for agent in self.team.agents.values():
             agent.assign_modules = False  # the learner assigns modules, on the complete experience
 
     def load(self, tables: dict) -> None:
@@ -196,23 +194,10 @@ class RecordingTeam:
 
         Action noise from ``rng``, by default the trial's own stream ``trial_rng(seed, trial)``."""
         self.team.rng = trial_rng(self.config.seed, trial) if rng is None else rng
-        for entries in self.log.values():
-            entries.clear()
         start = time.perf_counter()
         stats = self.team.play_episode(env, episode_seed(self.config.seed, trial), options={"trial": trial})
         rec = {**record_fields(trial, stats), "wall_s": time.perf_counter() - start}
-        return trial, rec, {name: np.array(entries, dtype=np.float64).reshape(-1, 6)
-                            for name, entries in self.log.items()}
-
-
-def _recorder(agent, log: list):
-    observe = type(agent).observe
-
-    def recording_observe(s, a, r, s2, tau: float = 1.0, done: bool = False) -> int:
-        log.append((s, a, r, -1 if s2 is None else s2, tau, done))
-        return observe(agent, s, a, r, s2, tau, done)
-
-    return recording_observe
+        return trial, rec, self.team.last_transitions
 
 
 def apply_trial(team: TabularTeam, transitions: dict[str, np.ndarray]) -> None:
