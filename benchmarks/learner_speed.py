@@ -96,7 +96,7 @@ def learner_fraction(trials: int | None) -> None:
     n = trials or load_config(ROOT / "configs" / "pass3on1_multi_schedule.yaml").trials
     learner, env_s, steps, wall = _train(n)
     print(f"learner vs env, {n} trials of pass3on1_multi_schedule (one process):")
-    print(f"  env time per trial      {1e3 * env_s / n:8.2f} ms   ({steps / n:.1f} decisions per trial)")
+    print(f"  env time per trial      {1e3 * env_s / n:8.2f} ms   ({steps / n:.1f} env steps per trial)")
     print(f"  learner time per trial  {1e3 * learner / n:8.2f} ms")
     print(f"  learner / env           {learner / env_s:8.2%}   (target <= 5 %)")
     print(f"  wall                    {wall:8.1f} s")

@@ -114,7 +114,7 @@ class Play:
         self.ints = np.zeros(HEADER + 4 * M, dtype=np.int64)
         self.floats = np.zeros(M)
         self.rows = np.zeros((capacity, 7))
-        self.compiled = agent.compiled and agent.selection == "hard"
+        self.compiled = False             # set by open: the agent's hard, compiled step
         self.decide = self._decide_python
         self._first_row = 0
 
@@ -125,6 +125,7 @@ class Play:
         self.ints[:] = 0
         self.holder.clear_counts()
         self._first_row = 0
+        self.compiled = self.agent.compiled and self.agent.selection == "hard"
         if not self.compiled:
             action = self.agent.act(state, self._rate(), ArrayRNG(self.rng_state))
             self.holder.start(state, action)
