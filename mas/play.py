@@ -26,7 +26,7 @@ from functools import partial
 import numpy as np
 from numba import njit
 
-from mas._agent_kernel import PYTHON, TRAINED, _step, act_one, exploration_rate
+from mas._agent_kernel import PYTHON, TRAINED, _step, _window_sum, act_one, exploration_rate
 from mas._rng import ArrayRNG
 from mas.forward_model import Transition
 from mas.holding import ACTION, DURATION, REWARD, STATE, STEPS, Holder
@@ -95,6 +95,16 @@ def _decide(mods, wt, wll, wknown, wpos, allowed, consts, ints, floats, rows, ho
 
 
 @njit(cache=True)
+def _reliabilities(wll, wpos, K, out):
+    """``ReliabilityWindow.reliabilities``: exp(window score / length) per module, 0 while empty."""
+    W, length = wll.shape[1], wpos[1]
+    first = (wpos[0] - length) % W
+    for k in range(K):
+        out[k] = math.exp(_window_sum(wll, k, first, length, W) / length) if length else 0.0
+    return out
+
+
+@njit(cache=True)
 def _act(mods, ints, floats, hold_i, hold_f, explore, st, s):
     """The first action of an episode, at state s, held from s."""
     selected = ints[SELECTED]
@@ -119,6 +129,11 @@ class Play:
         self._first_row = 0
 
     # ------------------------------------------------------------------ the session
+    def explore_with(self, epsilon: float, epsilon_min: float | None = None, halflife: float = 1.0) -> None:
+        """Set the exploration (``mas.modular_agent.exploration``'s parameters), in place."""
+        e = self.explore
+        e[0], e[1], e[2] = epsilon, math.nan if epsilon_min is None else epsilon_min, halflife
+
     def open(self, state: int) -> int:
         """Start an episode in ``state``: clear the log and counts, bind the agent; returns the first
         action (held from ``state``)."""
@@ -172,10 +187,10 @@ class Play:
         """This episode's observed transitions, rows (s, a, r, s2 (-1 terminal), tau, done), in order."""
         return self.rows[:self.ints[N_ROWS], :6].copy()
 
-    def errors(self) -> list[float]:
+    def errors(self) -> np.ndarray:
         """Their prediction errors (1 - P(s'|s,a) under the module that acted), nan ones left out."""
         e = self.rows[:self.ints[N_ROWS], 6]
-        return e[~np.isnan(e)].tolist()
+        return e[e == e]
 
     def used(self) -> list[int]:
         """Transitions observed per module (the module selected after each)."""
@@ -185,10 +200,24 @@ class Play:
     def most_used(self) -> int | None:
         """The module that observed most transitions (ties: the first used), None if none."""
         M = self.agent.max_modules
-        used, first = self.used(), self.ints[HEADER + 3 * M:HEADER + 4 * M].tolist()
+        counts = self.ints[HEADER + 2 * M:HEADER + 4 * M].tolist()
+        used, first = counts[:M], counts[M:]
         if not any(used):
             return None
         return max(range(M), key=lambda k: (used[k], -first[k]))
+
+    def summary(self) -> dict:
+        """The episode's per-learner record: the module used most (the selected one if none), the
+        transitions per module, each module's reliability (``ModularAgent.reliabilities``, compiled:
+        the same sums in the same order) rounded to 6 places, the mean prediction error (None if none)."""
+        agent = self.agent
+        most, K = self.most_used(), len(agent.modules)
+        w = agent._window
+        reliability = _reliabilities(w._ll, w._pos, K, np.empty(K))
+        errors = self.errors()
+        return {"module": agent.selected if most is None else most, "module_steps": self.used()[:K],
+                "n_modules": K, "reliability": [round(r, 6) for r in reliability.tolist()],
+                "prediction_error": round(float(np.add.reduce(errors) / errors.size), 6) if errors.size else None}
 
     # -------------------------------------------------------------------- internals
     def _rate(self) -> float:

@@ -16,7 +16,7 @@ from mas import Discretizer, ModularAgent
 from mas._rng import restore, state_of
 from mas.holding import Holder
 from mas.modular_agent import exploration, exploration_rate
-from mas.play import Play
+from mas.play import Play, _reliabilities
 from mas.synthetic import TabularMDP
 from tests.test_mas_modular_agent import _state as agent_state   # everything observe and act touch
 
@@ -138,7 +138,15 @@ def test_play_equals_observe_then_act(selection, compiled):
         assert agent_state(fast) == agent_state(slow), f"episode {episode}"
         assert gen_fast.bit_generator.state == gen_slow.bit_generator.state
         assert play.transitions().tolist() == [list(t) for t in observed]
-        assert play.errors() == errors
+        assert play.errors().tolist() == errors
+        w = fast._window                                         # the compiled reliabilities, unrounded
+        assert _reliabilities(w._ll, w._pos, fast.n_modules, np.empty(fast.n_modules)).tolist() == slow.reliabilities()
+        if errors:                                               # and the error mean as np.mean's
+            assert float(np.add.reduce(play.errors()) / len(errors)) == float(np.mean(errors))
+        summary = play.summary()
+        assert summary["reliability"] == [round(r, 6) for r in slow.reliabilities()]
+        assert summary["prediction_error"] == (round(float(np.mean(errors)), 6) if errors else None)
+        assert summary["module"] == play.most_used() and summary["n_modules"] == slow.n_modules
         assert {k: n for k, n in enumerate(play.used()) if n} == used
         assert play.most_used() == max(used, key=lambda k: (used[k], -list(used).index(k)))
         assert play.holder.acted == np.bincount(want, minlength=A).tolist()

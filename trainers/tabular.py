@@ -178,8 +178,8 @@ class TabularTeam:
                 agent.new_episode(clear_window=cfg.clear_window_each_episode)
                 play = self._play(name)
                 fixed = None if epsilon is None else epsilon.get(name)
-                play.explore[:] = exploration(cfg.epsilon if fixed is None else fixed,
-                                              cfg.epsilon_min if fixed is None else None, cfg.epsilon_halflife)
+                play.explore_with(cfg.epsilon if fixed is None else fixed, cfg.epsilon_min if fixed is None else None,
+                                  cfg.epsilon_halflife)
                 actions[name] = play.open(self.discretizers[name](obs[name]))
                 plays.append((name, play.holder.advance, play))
             frame_dt, first = self.frame_dt, env.possible_agents[0]
@@ -211,24 +211,12 @@ class TabularTeam:
         for name, agent in self.agents.items():
             if agent.learning:
                 agent.replan(self.configs[name].episode_backups)  # propagate the outcome between episodes
-        learner_s = clock() - t0 - env_s
         self.last_transitions = {name: play.transitions() for name, _, play in plays} if self.record else None
-        used = {name: play for name, _, play in plays}
-        per_agent, acted = {}, {}
-        for name, agent in self.agents.items():
-            play = used[name]
-            most, errors = play.most_used(), play.errors()
-            per_agent[name] = {
-                "module": agent.selected if most is None else most,
-                "module_steps": play.used()[:agent.n_modules],
-                "n_modules": agent.n_modules,
-                "reliability": [round(r, 6) for r in agent.reliabilities()],
-                "prediction_error": round(float(np.mean(errors)), 6) if errors else None,
-            }
-            acted[name] = play.holder.acted
+        per_agent = {name: play.summary() for name, _, play in plays}
+        acted = {name: play.holder.acted for name, _, play in plays}
+        learner_s = clock() - t0 - env_s   # the per-episode statistics above count as the learner's
         return EpisodeStats(outcome=last["outcome"], passes=int(last.get("passes", 0)), frames=frames, steps=steps,
-                            info=last, agents=per_agent, actions=acted, learner_s=learner_s,
-                            env_s=time.perf_counter() - t0 - learner_s)
+                            info=last, agents=per_agent, actions=acted, learner_s=learner_s, env_s=env_s)
 
     def _play(self, name: str) -> Play:
         """The learner's ``Play`` (made again when its agent was replaced, e.g. by ``load``)."""
