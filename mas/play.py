@@ -123,6 +123,7 @@ class Play:
         M = agent.max_modules
         self.ints = np.zeros(HEADER + 4 * M, dtype=np.int64)
         self.floats = np.zeros(M)
+        self._reliability = np.zeros(M)  # summary's scratch
         self.rows = np.zeros((capacity, 7))
         self.compiled = False             # set by open: the agent's hard, compiled step
         self.decide = self._decide_python
@@ -199,8 +200,11 @@ class Play:
 
     def most_used(self) -> int | None:
         """The module that observed most transitions (ties: the first used), None if none."""
-        M = self.agent.max_modules
-        counts = self.ints[HEADER + 2 * M:HEADER + 4 * M].tolist()
+        return self._most_used(self.ints[HEADER + 2 * self.agent.max_modules:].tolist())
+
+    @staticmethod
+    def _most_used(counts: list[int]) -> int | None:
+        M = len(counts) // 2
         used, first = counts[:M], counts[M:]
         if not any(used):
             return None
@@ -211,12 +215,13 @@ class Play:
         transitions per module, each module's reliability (``ModularAgent.reliabilities``, compiled:
         the same sums in the same order) rounded to 6 places, the mean prediction error (None if none)."""
         agent = self.agent
-        most, K = self.most_used(), len(agent.modules)
-        w = agent._window
-        reliability = _reliabilities(w._ll, w._pos, K, np.empty(K))
+        K, w = len(agent.modules), agent._window
+        counts = self.ints[HEADER + 2 * agent.max_modules:].tolist()    # transitions per module, first uses
+        most = self._most_used(counts)
+        reliability = _reliabilities(w._ll, w._pos, K, self._reliability).tolist()[:K]
         errors = self.errors()
-        return {"module": agent.selected if most is None else most, "module_steps": self.used()[:K],
-                "n_modules": K, "reliability": [round(r, 6) for r in reliability.tolist()],
+        return {"module": agent.selected if most is None else most, "module_steps": counts[:K],
+                "n_modules": K, "reliability": [round(r, 6) for r in reliability],
                 "prediction_error": round(float(np.add.reduce(errors) / errors.size), 6) if errors.size else None}
 
     # -------------------------------------------------------------------- internals
@@ -224,15 +229,16 @@ class Play:
         return float(exploration_rate(self.explore, self.agent.modules[self.agent.selected].experience))
 
     def _load(self) -> None:
-        """Agent -> arrays (its scalars, each module's entry count and experience), then bind the kernel."""
-        agent, ints, floats, M = self.agent, self.ints, self.floats, self.agent.max_modules
+        """Agent -> arrays (its scalars, each module's entry count and experience), then bind the kernel
+        (slice assignments: each numpy item access costs, with the caches cold between episodes)."""
+        agent, ints, M = self.agent, self.ints, self.agent.max_modules
         modules = agent.modules
-        ints[SELECTED], ints[LOCK], ints[N_STEPS], ints[LEARNING] = agent.selected, agent.lock, agent.steps, agent.learning
-        ints[SPAWN_OPEN] = agent.assign_modules and len(modules) < M and agent.allowed is None
-        ints[PENDING] = len(agent._pending)
-        for k, m in enumerate(modules):
-            ints[HEADER + k], floats[k] = m.model._n_ent, m.model.total
+        K = len(modules)
+        ints[SELECTED:PENDING + 1] = (agent.selected, agent.lock, agent.steps, agent.learning,
+                                      agent.assign_modules and K < M and agent.allowed is None, len(agent._pending))
+        ints[HEADER:HEADER + K] = [m.model._n_ent for m in modules]
         ints[HEADER + M:HEADER + 2 * M] = 0
+        self.floats[:K] = [m.model.total for m in modules]
         self._mods = tuple([m.arrays() for m in modules])
         self._bind()
 
@@ -244,17 +250,20 @@ class Play:
 
     def _store(self) -> None:
         """Arrays -> agent."""
-        agent, ints, floats, M = self.agent, self.ints, self.floats, self.agent.max_modules
-        agent._set_selected(int(ints[SELECTED]))
-        agent.lock, agent.steps = int(ints[LOCK]), int(ints[N_STEPS])
-        n = int(ints[N_ROWS])
+        agent, M = self.agent, self.agent.max_modules
+        K = len(agent.modules)
+        head = self.ints[:N_ROWS + 1].tolist()
+        n_ents, backups = self.ints[HEADER:HEADER + K].tolist(), self.ints[HEADER + M:HEADER + M + K].tolist()
+        agent._set_selected(head[SELECTED])
+        agent.lock, agent.steps = head[LOCK], head[N_STEPS]
+        n = head[N_ROWS]
         if n > self._first_row:
             agent.last_prediction_error = float(self.rows[n - 1, 6])
             self._first_row = n
-        for k, m in enumerate(agent.modules):
-            m.model._n_ent, m.model.total = int(ints[HEADER + k]), float(floats[k])
-            m.planner.backups += int(ints[HEADER + M + k])
-        ints[HEADER + M:HEADER + 2 * M] = 0
+        for m, n_ent, total, done in zip(agent.modules, n_ents, self.floats[:K].tolist(), backups):
+            m.model._n_ent, m.model.total = n_ent, total
+            m.planner.backups += done
+        self.ints[HEADER + M:HEADER + 2 * M] = 0
 
     def _decide_python(self, s2: int, done: bool, act: bool) -> int:
         """``decide`` on ``ModularAgent.observe_act`` (soft selection, or the compiled step off)."""
