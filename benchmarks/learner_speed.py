@@ -2,13 +2,13 @@
 
 1. One run of ``configs/pass3on1_multi_schedule.yaml`` in this process (``--trials``, default the
    config's 750): per trial, the learner time (discretising, action selection, model update,
-   prioritized-sweeping planning, module selection and assignment, the between-episode replan)
-   and the env time (everything else in ``TabularTeam.play_episode``: reset, physics, sensors),
+   prioritized-sweeping planning, module selection and assignment, the between-episode replan, the
+   episode's per-learner record) and the env time (``env.reset`` and ``env.step``: physics, sensors),
    both measured in the same run. Target: learner / env <= 5 %. A second run with timers around
    the learner's calls splits the learner time into the compiled decisions (model update, planning,
    module selection, the next action: ``mas.play``), what Python finishes of them, the per-step
    discretise-and-hold call (``mas.holding``), the episode's start and end, the between-episode
-   replan and the team's per-step loop.
+   replan and the rest: the team's per-step loop and the episode's records.
 2. The wall time of the four Fig. 7 runs (one seed each) on ``--workers`` processes (default 2),
    as ``mas reproduce fig7 --seeds 1`` runs them (TensorBoard off). Target: <= 2 minutes on 2 cores.
 
@@ -107,7 +107,7 @@ def learner_fraction(trials: int | None) -> None:
     for key, label in (("decide", "decide (model update, planning, selection, action)"),
                        ("resolve", "resolve (assignment, growth: Python)"), ("replan", "replan between episodes"),
                        ("advance", "advance (discretise, hold)"), ("open/close", "episode open / close"),
-                       ("loop", "the team's per-step loop")):
+                       ("loop", "the per-step loop, the episode's records")):
         print(f"    {label:52s} {parts[key] / total:6.1%}   ~{parts[key] / total * learner / env_s:6.2%} of env   "
               f"{1e6 * parts[key] / max(calls[key], 1):6.2f} us x {calls[key] / n:5.1f} per trial")
 
