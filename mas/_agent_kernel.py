@@ -136,10 +136,11 @@ def act_one(F, s, A, e, st):
 @njit(cache=True)
 def observe_act(mods, n_ents, totals, wt, wll, wknown, wpos, allowed, s, a, r, s2, tau, done, act, selected, lock,
                 learning, spawn_open, pending, consts, explore, st):
-    """``_step`` (``observe``), then, with ``act`` (and not ``done``), ``act_one`` at s2 for the module selected after it, at
-    the exploration rate of its experience (``totals``, kept in place). Returns ``_step``'s tuple with
-    the action last: -1 when not acted (no ``act``, or Python must finish the step first: ``code``
-    PYTHON, or ``result`` < 0 for ``Planner._finish``), -2 for an invalid transition (nothing done)."""
+    """``_step`` (``observe``), then, with ``act`` (and not ``done``), ``act_one`` at s2 for the module
+    selected after it, at the exploration rate of its experience (``totals``, kept in place). Returns
+    ``_step``'s tuple with the action last: -1 when not acted (no ``act``, or Python must finish the
+    step first: ``code`` PYTHON, or ``result`` < 0 for ``Planner._finish``), -2 for an invalid
+    transition (nothing done)."""
     S, A = mods[0][6].shape[1], mods[0][6].shape[2]
     if not (0 <= s < S and 0 <= a < A and tau > 0 and (done or 0 <= s2 < S)):
         return selected, lock, 0.0, NOT_TRAINED, selected, 0, -2

@@ -84,7 +84,8 @@ def integers(st, n):
 def state_of(generator: np.random.Generator, out: np.ndarray | None = None) -> np.ndarray:
     """The generator's PCG64 state as six uint64 (into ``out`` if given)."""
     if not isinstance(generator.bit_generator, np.random.PCG64):
-        raise TypeError(f"need a PCG64 generator (numpy.random.default_rng), got {type(generator.bit_generator).__name__}")
+        raise TypeError("need a PCG64 generator (numpy.random.default_rng), got "
+                        f"{type(generator.bit_generator).__name__}")
     s = generator.bit_generator.state
     state, inc = s["state"]["state"], s["state"]["inc"]
     out = np.zeros(6, dtype=np.uint64) if out is None else out

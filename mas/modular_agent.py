@@ -199,10 +199,10 @@ class ModularAgent:
 
     def observe_act(self, s, a, r, s2, tau: float, done: bool, act: bool, explore: np.ndarray,
                     rng_state: np.ndarray) -> tuple[int, int]:
-        """``observe`` the transition, then, with ``act`` (not ``done``), ``act(s2)`` at the exploration rate the selected
-        module's experience gives (``explore`` = (epsilon, epsilon_min, halflife), epsilon_min nan for a
-        constant rate: ``exploration_rate``), drawing from ``rng_state``, a numpy PCG64 state of
-        ``mas._rng.state_of`` (advanced in place exactly as the Generator would be).
+        """``observe`` the transition, then, with ``act`` (not ``done``), ``act(s2)`` at the exploration
+        rate the selected module's experience gives (``explore`` = (epsilon, epsilon_min, halflife),
+        epsilon_min nan for a constant rate: ``exploration_rate``), drawing from ``rng_state``, a numpy
+        PCG64 state of ``mas._rng.state_of`` (advanced in place exactly as the Generator would be).
 
         The play loop's decision: with hard selection one compiled call. Returns (the selected module,
         the action; -1 without ``act``)."""

@@ -167,16 +167,16 @@ class RecordingTeam:
         self.config = config
         self.team = TabularTeam(env, config.algo.learners, config.seed)
         self.team.record = True   # each episode's observed transitions (TabularTeam.last_transitions)
-        self._wrap()
+        self._leave_assignment_to_the_learner()
 
-    def _wrap(self) -> None:
+    def _leave_assignment_to_the_learner(self) -> None:
         for agent in self.team.agents.values():
             agent.assign_modules = False  # the learner assigns modules, on the complete experience
 
     def load(self, tables: dict) -> None:
         """Play on ``tables``: a plain snapshot or the master's own learner objects (``TabularTeam.load``)."""
         self.team.load(tables)
-        self._wrap()
+        self._leave_assignment_to_the_learner()
 
     def loads(self, blob: bytes):
         """Unpickle a published master version into the memory of the tables it replaces (warm, where
