@@ -134,29 +134,6 @@ def act_one(F, s, A, e, st):
 
 
 @njit(cache=True)
-def observe_act(mods, n_ents, totals, wt, wll, wknown, wpos, allowed, s, a, r, s2, tau, done, act, selected, lock,
-                learning, spawn_open, pending, consts, explore, st):
-    """``_step`` (``observe``), then, with ``act`` (and not ``done``), ``act_one`` at s2 for the module
-    selected after it, at the exploration rate of its experience (``totals``, kept in place). Returns
-    ``_step``'s tuple with the action last: -1 when not acted (no ``act``, or Python must finish the
-    step first: ``code`` PYTHON, or ``result`` < 0 for ``Planner._finish``), -2 for an invalid
-    transition (nothing done)."""
-    S, A = mods[0][6].shape[1], mods[0][6].shape[2]
-    if not (0 <= s < S and 0 <= a < A and tau > 0 and (done or 0 <= s2 < S)):
-        return selected, lock, 0.0, NOT_TRAINED, selected, 0, -2
-    may_spawn = spawn_open and totals[:len(mods)].min() >= consts[8]
-    selected, lock, ll, code, k, result = _step(mods, n_ents, wt, wll, wknown, wpos, allowed, s, a, r, s2,
-                                                S if done else s2, tau, done, selected, lock, learning, may_spawn,
-                                                pending, consts)
-    if code == TRAINED:
-        totals[k] += 1.0
-    action = -1
-    if act and not done and (code == NOT_TRAINED or (code == TRAINED and result >= 0)):
-        action = act_one(mods[selected][0], s2, A, exploration_rate(explore, totals[selected]), st)
-    return selected, lock, ll, code, k, result, action
-
-
-@njit(cache=True)
 def replay_seq(mods, n_ents, totals, backups, swept, wt, wll, wknown, wpos, allowed, T, ends, pos, clear, sweep,
                limit, selected, lock, learning, spawn_open, pending, consts):
     """Whole episodes as the play loop learns them: episode e is rows ``ends[e-1]..ends[e]-1`` of ``T``

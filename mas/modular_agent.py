@@ -43,7 +43,7 @@ import math
 
 import numpy as np
 
-from mas._agent_kernel import DONE, PYTHON, ROW, TRAINED, first_bad_row, observe_act, observe_one, replay_seq
+from mas._agent_kernel import DONE, PYTHON, ROW, TRAINED, first_bad_row, observe_one, replay_seq
 from mas._rng import ArrayRNG
 from mas._snapshot import check_index, expect
 from mas.forward_model import Transition
@@ -174,9 +174,6 @@ class ModularAgent:
         With ``done`` the transition ends in the absorbing terminal and ``s2`` is ignored (may be None).
         Hard selection runs as one compiled call (``mas._agent_kernel``) unless ``compiled`` is off.
         """
-        return self._observe(s, a, r, s2, tau, done)
-
-    def _observe(self, s, a, r, s2, tau: float = 1.0, done: bool = False) -> int:
         s, a = check_index(s, self.n_states, "s"), check_index(a, self.n_actions, "a")
         r, tau, done = float(r), float(tau), bool(done)
         if done:
@@ -204,34 +201,14 @@ class ModularAgent:
         epsilon_min nan for a constant rate: ``exploration_rate``), drawing from ``rng_state``, a numpy
         PCG64 state of ``mas._rng.state_of`` (advanced in place exactly as the Generator would be).
 
-        The play loop's decision: with hard selection one compiled call. Returns (the selected module,
-        the action; -1 without ``act``)."""
-        r, tau, s2 = float(r), float(tau), -1 if s2 is None else s2
-        if not (self.compiled and self.selection == "hard"):
-            selected = self._observe(s, a, r, s2, tau, done)
-            return selected, self._act_after(s2, act and not done, explore, rng_state)
-        modules, w, n_ents, totals = self.modules, self._window, self._n_ents, self._totals
-        for k, m in enumerate(modules):
-            n_ents[k], totals[k] = m.model._n_ent, m.model.total
-        selected, self.lock, ll, code, k, result, action = observe_act(
-            tuple([m.arrays() for m in modules]), n_ents, totals, w._t, w._ll, w._known, w._pos,
-            self._allowed_or_all(), s, a, r, s2, tau, done, act, self.selected, self.lock,
-            self.learning, self.assign_modules and len(modules) < self.max_modules and self.allowed is None,
-            len(self._pending), self._consts, explore, rng_state)
-        if action == -2:
-            self._observe(s, a, r, s2, tau, done)   # raises naming the bad argument
-            raise AssertionError("unreachable: the kernel refused a transition observe accepts")
-        self._after_step(ll, selected, code, k, result, Transition(s, a, r, s2, tau, bool(done)))
-        if action < 0:
-            action = self._act_after(s2, act and not done, explore, rng_state)
-        return self.selected, action
-
-    def _act_after(self, s2, act: bool, explore: np.ndarray, rng_state: np.ndarray) -> int:
-        if not act:
-            return -1
+        The play loop's decision in its general form (``mas.play.Play`` compiles it for hard selection).
+        Returns (the selected module, the action; -1 without ``act``)."""
+        selected = self.observe(s, a, r, s2, tau, done)
+        if not act or done:
+            return selected, -1
         e0, e_min, h = (float(x) for x in explore)
-        return self.act(s2, exploration_rate(e0, None if math.isnan(e_min) else e_min, h,
-                                             self.modules[self.selected].experience), ArrayRNG(rng_state))
+        rate = exploration_rate(e0, None if math.isnan(e_min) else e_min, h, self.modules[selected].experience)
+        return selected, self.act(s2, rate, ArrayRNG(rng_state))
 
     def _allowed_or_all(self) -> np.ndarray:
         if self._allowed_ids is not None:

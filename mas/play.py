@@ -1,7 +1,7 @@
 """One agent's decisions within an episode: one compiled call per decision, the agent synced at the end.
 
 The play loop decides ~25 times a trial between env steps that leave the CPU caches cold, where each
-Python attribute look-up of ``ModularAgent.observe_act`` costs; a ``Play`` binds the agent's arrays
+Python attribute look-up of ``observe`` then ``act`` costs; a ``Play`` binds the agent's arrays
 once (``open``) and makes each decision one call of ``decide(s2, done, act)`` (a ``functools.partial``
 of the kernel ``_decide``), which, for the agent's ``Holder``:
 
@@ -127,7 +127,6 @@ class Play:
         self.rows = np.zeros((capacity, 7))
         self.compiled = False             # set by open: the agent's hard, compiled step
         self.decide = self._decide_python
-        self._first_row = 0
 
     # ------------------------------------------------------------------ the session
     def explore_with(self, epsilon: float, epsilon_min: float | None = None, halflife: float = 1.0) -> None:
@@ -140,7 +139,6 @@ class Play:
         action (held from ``state``)."""
         self.ints[:] = 0
         self.holder.clear_counts()
-        self._first_row = 0
         self.compiled = self.agent.compiled and self.agent.selection == "hard"
         if not self.compiled:
             action = self.agent.act(state, self._rate(), ArrayRNG(self.rng_state))
@@ -257,9 +255,8 @@ class Play:
         agent._set_selected(head[SELECTED])
         agent.lock, agent.steps = head[LOCK], head[N_STEPS]
         n = head[N_ROWS]
-        if n > self._first_row:
+        if n:                                   # the last observed transition's (as observe leaves it)
             agent.last_prediction_error = float(self.rows[n - 1, 6])
-            self._first_row = n
         for m, n_ent, total, done in zip(agent.modules, n_ents, self.floats[:K].tolist(), backups):
             m.model._n_ent, m.model.total = n_ent, total
             m.planner.backups += done

@@ -11,7 +11,6 @@ config does not list play action 0 (in these games: "follow the script").
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-import math
 import time
 from typing import Any, Literal, Optional
 

@@ -59,7 +59,6 @@ import numpy as np
 
 from trainers.tabular import TabularTeam, episode_seed
 
-Transition = tuple  # (s: int, a: int, r: float, s2: int | None, tau: float, done: bool)
 TrialResult = tuple  # (trial: int, record: dict, experience: the program's; modular: {agent: rows (s, a, r, s2, tau,
 #                       done) as a float array, s2 = -1 for a terminal row: ModularAgent.observe_many's input})
 
