@@ -5,10 +5,10 @@
    prioritized-sweeping planning, module selection and assignment, the between-episode replan, the
    episode's per-learner record) and the env time (``env.reset`` and ``env.step``: physics, sensors),
    both measured in the same run. Target: learner / env <= 5 %. A second run with timers around
-   the learner's calls splits the learner time into the compiled decisions (model update, planning,
-   module selection, the next action: ``mas.play``), what Python finishes of them, the per-step
-   discretise-and-hold call (``mas.holding``), the episode's start and end, the between-episode
-   replan and the rest: the team's per-step loop and the episode's records.
+   the learner's calls splits the learner time into the compiled env steps that only held the action
+   (discretise, hold: ``mas.holding``) and those that also decided (model update, planning, module
+   selection, the next action: ``mas.play``), what Python finishes of them, the episode's start and
+   end, its per-learner records, the between-episode replan and the rest: the team's per-step loop.
 2. The wall time of the four Fig. 7 runs (one seed each) on ``--workers`` processes (default 2),
    as ``mas reproduce fig7 --seeds 1`` runs them (TensorBoard off). Target: <= 2 minutes on 2 cores.
 
@@ -51,16 +51,16 @@ def _train(n: int) -> tuple[float, float, int, float]:
 
 def _breakdown(n: int) -> tuple[dict[str, float], dict[str, int]]:
     """Seconds per part of the learner time, from a second run with timers around the learner's calls
-    (decide: the compiled decision, i.e. model update, planning, module selection and the next action;
-    resolve: what Python finishes of one (module assignment, table growth); advance: discretising and
-    holding, every env step; open/close: an episode's start and end; replan: the between-episode
-    sweep); the rest is the team's per-step loop. Also the number of calls of each (the loop's: env steps)."""
-    import mas.holding
+    (held / decided: the compiled env steps that kept the action, and those that also decided, i.e. model
+    update, planning, module selection and the next action; resolve: what Python finishes of one (module
+    assignment, table growth); open/close: an episode's start and end; records: its per-learner record;
+    replan: the between-episode sweep); the rest is the team's per-step loop. Also the number of calls of
+    each (the loop's: env steps)."""
     import mas.play
-    from mas.play import Play
+    from mas.play import KEEP, Play
 
     clock = time.perf_counter
-    spent = dict.fromkeys(("decide", "resolve", "advance", "open/close", "replan"), 0.0)
+    spent = dict.fromkeys(("held", "decided", "resolve", "open/close", "records", "replan"), 0.0)
     calls = dict.fromkeys(spent, 0)
     restore = []
 
@@ -76,11 +76,22 @@ def _breakdown(n: int) -> tuple[dict[str, float], dict[str, int]]:
             return out
         setattr(owner, attr, wrapper)
 
-    timed(mas.play, "_decide", "decide")       # bound into each Play's partial, so patched before any exists
-    timed(mas.holding, "_advance", "advance")
+    def timed_step(kernel):
+        def step(*args):
+            t = clock()
+            out = kernel(*args)
+            key = "held" if out == KEEP else "decided"
+            spent[key] += clock() - t
+            calls[key] += 1
+            return out
+        return step
+
+    restore.append((mas.play, "_STEPS", mas.play._STEPS))   # Play binds a kernel of these per episode
+    mas.play._STEPS = tuple(timed_step(kernel) for kernel in mas.play._STEPS)
     timed(Play, "resolve", "resolve")
     timed(Play, "open", "open/close")
     timed(Play, "close", "open/close", count=False)
+    timed(Play, "summary", "records")
     timed(ModularAgent, "replan", "replan")
     try:
         learner, _, steps, _ = _train(n)
@@ -104,11 +115,12 @@ def learner_fraction(trials: int | None) -> None:
     total = sum(parts.values())
     print("  where the learner time goes (a second run with timers around each call; shares of its learner time,")
     print("  and per call, timer included; the loop per env step):")
-    for key, label in (("decide", "decide (model update, planning, selection, action)"),
+    for key, label in (("decided", "step that decided (+ model update, planning, selection, action)"),
+                       ("held", "step that held (discretise, hold)"),
                        ("resolve", "resolve (assignment, growth: Python)"), ("replan", "replan between episodes"),
-                       ("advance", "advance (discretise, hold)"), ("open/close", "episode open / close"),
-                       ("loop", "the per-step loop, the episode's records")):
-        print(f"    {label:52s} {parts[key] / total:6.1%}   ~{parts[key] / total * learner / env_s:6.2%} of env   "
+                       ("open/close", "episode open / close"), ("records", "the episode's per-learner record"),
+                       ("loop", "the per-step loop")):
+        print(f"    {label:64s} {parts[key] / total:6.1%}   ~{parts[key] / total * learner / env_s:6.2%} of env   "
               f"{1e6 * parts[key] / max(calls[key], 1):6.2f} us x {calls[key] / n:5.1f} per trial")
 
 

@@ -5,9 +5,10 @@ configs' ``hold``): the agent acts when its discretised state changes, or after 
 in the same state, and observes one semi-Markov transition per such decision, with the reward summed
 and the duration (simulated seconds) accumulated over the env steps it spans.
 
-``Holder`` is one agent's held transition in two small arrays, advanced by one compiled call per
-env step (``advance``: accumulate, discretise, decide whether the hold ends), since the play loop
-runs it on every env step of every learner; ``Discretizer`` is the reference of the state.
+``Holder`` is one agent's held transition in two small arrays, advanced per env step by the kernel
+``_advance`` (accumulate, discretise, decide whether the hold ends): ``mas.play``'s compiled step runs
+it inside its one call per env step, and ``Holder.advance`` is it called from Python (the Python play
+path). ``Discretizer`` is the reference of the state.
 """
 from __future__ import annotations
 
@@ -49,6 +50,7 @@ class Holder:
         self.discretizer, self.n_actions, self.hold = discretizer, int(n_actions), int(hold)
         self.ints = np.zeros(3 + self.n_actions, dtype=np.int64)
         self.floats = np.zeros(2)
+        self.params = np.array([len(discretizer.obs_names), self.hold], dtype=np.int64)   # for packed kernels
         self.advance = partial(_advance, discretizer._meta, discretizer._edges, len(discretizer.obs_names),
                                self.hold, self.ints, self.floats)
 

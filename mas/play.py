@@ -1,22 +1,27 @@
-"""One agent's decisions within an episode: one compiled call per decision, the agent synced at the end.
+"""One agent's decisions within an episode: one compiled call per env step, the agent synced at the end.
 
-The play loop decides ~25 times a trial between env steps that leave the CPU caches cold, where each
-Python attribute look-up of ``observe`` then ``act`` costs; a ``Play`` binds the agent's arrays
-once (``open``) and makes each decision one call of ``decide(s2, done, act)`` (a ``functools.partial``
-of the kernel ``_decide``), which, for the agent's ``Holder``:
+The play loop runs every env step of every learner between env steps that leave the CPU caches cold,
+where each Python attribute look-up, and each array numba must type and unbox, costs. A ``Play`` packs
+the agent's arrays once (``open``; ``mas._packed``) and makes each env step one call of
+``step(obs, reward, tau, ended, done)`` (a ``functools.partial`` of the kernel for the agent's number of
+modules), which advances the agent's ``Holder`` (discretise, accumulate, decide whether the hold ends)
+and, when the held transition (state, action, summed reward, duration) ends in s2 (terminal with
+``done``):
 
-1. observes the held transition (state, action, summed reward, duration) ending in s2 (terminal with
-   ``done``): the hard-selection step of ``mas._agent_kernel`` (score, select, learn, re-plan);
+1. observes it: the hard-selection step of ``mas._agent_kernel`` (score, select, learn, re-plan);
 2. logs it with its prediction error in ``rows`` (s, a, r, s2 (-1 terminal), tau, done, error) and
    counts the selected module;
-3. with ``act``: picks the next action epsilon-greedily at the exploration rate of the selected
-   module's experience, drawing from the PCG64 state ``rng_state`` (``mas._rng``), and starts holding it.
+3. unless ``ended`` or ``done``: picks the next action epsilon-greedily at the exploration rate of the
+   selected module's experience, drawing from the PCG64 state ``rng_state`` (``mas._rng``), and starts
+   holding it.
 
-It returns the action (-1 without ``act``), or ``RESOLVE`` where Python must finish the step (module
-assignment, entry-table growth, a sweep that needs a bigger heap or a rebuilt queue), which
-``resolve`` does; ``close`` writes the agent's counters back. Between ``open`` and ``close`` only
-``decide``/``resolve`` may touch the agent. Soft selection (or ``compiled = False``) runs the same
-protocol on ``ModularAgent.observe_act``; tests check both against observe + act, bit for bit.
+It returns ``KEEP`` while the action is held, else the next action (-1 after the last transition), or a
+code below ``KEEP`` where Python must finish the step, which ``resolve(code)`` does: ``RESOLVE`` (module
+assignment, entry-table growth, a sweep that needs a bigger heap or a rebuilt queue) or ``FULL`` (the
+log is full: it grows). ``close`` writes the agent's counters back. Between ``open`` and ``close`` only
+``step``/``resolve`` may touch the agent. Soft selection (``compiled = False``, or more modules than
+``_STEPS`` has kernels for) runs the same protocol on ``Holder.advance`` and
+``ModularAgent.observe_act``; tests check both against observe + act, bit for bit.
 """
 from __future__ import annotations
 
@@ -27,16 +32,27 @@ import numpy as np
 from numba import njit
 
 from mas._agent_kernel import PYTHON, TRAINED, _step, _window_sum, act_one, exploration_rate
+from mas._packed import Packed, b1_2, f8_1, f8_2, f8_3, i8_1, i8_2, u8_1
 from mas._rng import ArrayRNG
 from mas.forward_model import Transition
-from mas.holding import ACTION, DURATION, REWARD, STATE, STEPS, Holder
+from mas.holding import ACTION, DURATION, REWARD, STATE, STEPS, Holder, _advance
 from mas.modular_agent import ModularAgent
 
-RESOLVE, FULL = -3, -4
-# Play.ints: the agent's scalars, then per module (max_modules each) entry counts, backups of this
-# session, transitions used, the order of first use; Play.floats: per module its experience
-SELECTED, LOCK, N_STEPS, LEARNING, SPAWN_OPEN, PENDING, CODE, MODULE, RESULT, N_ROWS, ORDER = range(11)
+KEEP, RESOLVE, FULL = -2, -3, -4
+# Play.ints: the agent's scalars, the step Python finishes (s2, done, act, the action decided), then per
+# module (max_modules each) entry counts, backups of this session, transitions used, the order of first
+# use; Play.floats: per module its experience
+(SELECTED, LOCK, N_STEPS, LEARNING, SPAWN_OPEN, PENDING, CODE, MODULE, RESULT, N_ROWS, ORDER,
+ S2, DONE, ACT, NEXT) = range(15)
 HEADER = 16
+# The packed slots (mas._packed): the Holder's and the gate's arrays, the Play's own, then per module
+# LearningModule.arrays()
+(META, EDGES, HOLD_PARAMS, HOLD_I, HOLD_F, WT, WLL, WKNOWN, WPOS, ALLOWED, CONSTS, INTS, FLOATS, ROWS, EXPLORE,
+ RNG) = range(16)
+FIXED_KINDS = ("i8_2", "f8_1", "i8_1", "i8_1", "f8_1", "f8_2", "f8_2", "b1_2", "i8_1", "i8_1", "f8_1", "i8_1",
+               "f8_1", "f8_2", "f8_1", "u8_1")
+MODULE_KINDS = ("f8_1", "i8_1", "f8_2", "i8_2", "f8_1", "i8_1", "f8_3")   # F, I, heap, ent, cnt, heads, stats
+FIRST_MODULE, PER_MODULE = len(FIXED_KINDS), len(MODULE_KINDS)
 
 
 @njit(cache=True)
@@ -58,11 +74,9 @@ def _start_hold(hold_i, hold_f, s, action):
 @njit(cache=True)
 def _decide(mods, wt, wll, wknown, wpos, allowed, consts, ints, floats, rows, hold_i, hold_f, explore, st, s2, done,
             act):
-    """The module docstring's steps 1-3 (returns the action, -1, ``RESOLVE`` or ``FULL``: ``rows`` has
-    no room, nothing done)."""
+    """The module docstring's steps 1-3 (returns the action, -1, ``RESOLVE``, or ``FULL``: done, the action
+    in ``ints[NEXT]``, no room left in ``rows``); ``rows`` must have room for one more."""
     n = ints[N_ROWS]
-    if n >= rows.shape[0]:
-        return FULL
     M = floats.shape[0]
     n_ents, backups, totals = ints[HEADER:HEADER + M], ints[HEADER + M:HEADER + 2 * M], floats
     K = len(mods)
@@ -87,11 +101,61 @@ def _decide(mods, wt, wll, wknown, wpos, allowed, consts, ints, floats, rows, ho
         backups[k] += result
     ints[N_STEPS] += 1
     _count_use(ints, M, selected)
-    if not act or done:
-        return -1
-    action = act_one(mods[selected][0], s2, A, exploration_rate(explore, totals[selected]), st)
-    _start_hold(hold_i, hold_f, s2, action)
+    action = -1
+    if act and not done:
+        action = act_one(mods[selected][0], s2, A, exploration_rate(explore, totals[selected]), st)
+        _start_hold(hold_i, hold_f, s2, action)
+    if n + 1 == rows.shape[0]:
+        ints[NEXT] = action
+        return FULL
     return action
+
+
+@njit(cache=True)
+def _module(ctx, k):
+    """Module k's packed arrays, as ``LearningModule.arrays()``."""
+    j = FIRST_MODULE + PER_MODULE * k
+    return (f8_1(ctx, j), i8_1(ctx, j + 1), f8_2(ctx, j + 2), i8_2(ctx, j + 3), f8_1(ctx, j + 4), i8_1(ctx, j + 5),
+            f8_3(ctx, j + 6))
+
+
+@njit(cache=True)
+def _on_step(ctx, mods, obs, reward, tau, ended, done):
+    """One env step (the module docstring's ``step``) on the packed arrays, with the modules ``mods``."""
+    hold_i, hold_f, params = i8_1(ctx, HOLD_I), f8_1(ctx, HOLD_F), i8_1(ctx, HOLD_PARAMS)
+    s2 = _advance(i8_2(ctx, META), f8_1(ctx, EDGES), params[0], params[1], hold_i, hold_f, obs, reward, tau, ended)
+    if s2 < 0:
+        return KEEP
+    ints, act = i8_1(ctx, INTS), not ended
+    ints[S2], ints[DONE], ints[ACT] = s2, done, act
+    return _decide(mods, f8_2(ctx, WT), f8_2(ctx, WLL), b1_2(ctx, WKNOWN), i8_1(ctx, WPOS), i8_1(ctx, ALLOWED),
+                   f8_1(ctx, CONSTS), ints, f8_1(ctx, FLOATS), f8_2(ctx, ROWS), hold_i, hold_f, f8_1(ctx, EXPLORE),
+                   u8_1(ctx, RNG), s2, done, act)
+
+
+# One kernel per number of modules (numba's tuples have a fixed length); more modules play in Python.
+@njit(cache=True)
+def _step1(ctx, obs, reward, tau, ended, done):
+    return _on_step(ctx, (_module(ctx, 0),), obs, reward, tau, ended, done)
+
+
+@njit(cache=True)
+def _step2(ctx, obs, reward, tau, ended, done):
+    return _on_step(ctx, (_module(ctx, 0), _module(ctx, 1)), obs, reward, tau, ended, done)
+
+
+@njit(cache=True)
+def _step3(ctx, obs, reward, tau, ended, done):
+    return _on_step(ctx, (_module(ctx, 0), _module(ctx, 1), _module(ctx, 2)), obs, reward, tau, ended, done)
+
+
+@njit(cache=True)
+def _step4(ctx, obs, reward, tau, ended, done):
+    return _on_step(ctx, (_module(ctx, 0), _module(ctx, 1), _module(ctx, 2), _module(ctx, 3)), obs, reward, tau,
+                    ended, done)
+
+
+_STEPS = (_step1, _step2, _step3, _step4)
 
 
 @njit(cache=True)
@@ -105,11 +169,37 @@ def _reliabilities(wll, wpos, K, out):
 
 
 @njit(cache=True)
-def _act(mods, ints, floats, hold_i, hold_f, explore, st, s):
-    """The first action of an episode, at state s, held from s."""
-    selected = ints[SELECTED]
-    action = act_one(mods[selected][0], s, mods[0][6].shape[2], exploration_rate(explore, floats[selected]), st)
-    _start_hold(hold_i, hold_f, s, action)
+def _most_used(ints, M):
+    """The module that observed most transitions (ties: the first used), -1 if none."""
+    used, first = HEADER + 2 * M, HEADER + 3 * M
+    best = -1
+    for k in range(M):
+        if ints[used + k] > 0 and (best < 0 or ints[used + k] > ints[used + best]
+                                   or (ints[used + k] == ints[used + best] and ints[first + k] < ints[first + best])):
+            best = k
+    return best
+
+
+@njit(cache=True)
+def _summarize(wll, wpos, ints, rows, K, M, reliability):
+    """``Play.summary``'s compiled part: the reliabilities into ``reliability``; returns (``_most_used``,
+    the logged prediction errors that are nan)."""
+    _reliabilities(wll, wpos, K, reliability)
+    unknown = 0
+    for i in range(ints[N_ROWS]):
+        if rows[i, 6] != rows[i, 6]:
+            unknown += 1
+    return _most_used(ints, M), unknown
+
+
+@njit(cache=True)
+def _act(ctx, s):
+    """The first action of an episode, or after a step Python finished, at state s, held from s."""
+    selected = i8_1(ctx, INTS)[SELECTED]
+    j = FIRST_MODULE + PER_MODULE * selected
+    action = act_one(f8_1(ctx, j), s, f8_3(ctx, j + 6).shape[2],
+                     exploration_rate(f8_1(ctx, EXPLORE), f8_1(ctx, FLOATS)[selected]), u8_1(ctx, RNG))
+    _start_hold(i8_1(ctx, HOLD_I), f8_1(ctx, HOLD_F), s, action)
     return action
 
 
@@ -119,14 +209,17 @@ class Play:
 
     def __init__(self, agent: ModularAgent, holder: Holder, explore: np.ndarray, rng_state: np.ndarray,
                  capacity: int = 256):
+        if capacity < 1:
+            raise ValueError(f"capacity must be >= 1, got {capacity}")
         self.agent, self.holder, self.explore, self.rng_state = agent, holder, explore, rng_state
         M = agent.max_modules
         self.ints = np.zeros(HEADER + 4 * M, dtype=np.int64)
         self.floats = np.zeros(M)
         self._reliability = np.zeros(M)  # summary's scratch
         self.rows = np.zeros((capacity, 7))
+        self._packed = Packed(FIRST_MODULE + PER_MODULE * min(M, len(_STEPS)))
         self.compiled = False             # set by open: the agent's hard, compiled step
-        self.decide = self._decide_python
+        self.step = self._step_python
 
     # ------------------------------------------------------------------ the session
     def explore_with(self, epsilon: float, epsilon_min: float | None = None, halflife: float = 1.0) -> None:
@@ -137,29 +230,24 @@ class Play:
     def open(self, state: int) -> int:
         """Start an episode in ``state``: clear the log and counts, bind the agent; returns the first
         action (held from ``state``)."""
+        if not 0 <= state < self.agent.n_states:
+            raise ValueError(f"state {state} out of range [0, {self.agent.n_states})")
         self.ints[:] = 0
         self.holder.clear_counts()
         self.compiled = self.agent.compiled and self.agent.selection == "hard"
-        if not self.compiled:
-            action = self.agent.act(state, self._rate(), ArrayRNG(self.rng_state))
-            self.holder.start(state, action)
-            return action
-        if not 0 <= state < self.agent.n_states:
-            raise ValueError(f"state {state} out of range [0, {self.agent.n_states})")
-        self._load()
-        return int(_act(self._mods, self.ints, self.floats, self.holder.ints, self.holder.floats, self.explore,
-                        self.rng_state, state))
+        self.step = self._step_python
+        if self.compiled:
+            self._load()
+        return self._first_action(state)
 
-    def resolve(self, code: int, s2: int, done: bool, act: bool) -> int:
-        """Finish a decision ``decide`` handed back (``RESOLVE``), or redo one it had no room for (``FULL``)."""
+    def resolve(self, code: int) -> int:
+        """Finish the step ``step`` handed back (``RESOLVE``, ``FULL``); returns its action."""
+        ints = self.ints
         if code == FULL:
-            self.rows = np.concatenate([self.rows, np.zeros_like(self.rows)])
-            if self.compiled:
-                self._bind()
-            action = self.decide(s2, done, act)
-            return self.resolve(action, s2, done, act) if action < -1 else action
+            self._grow()
+            return int(ints[NEXT])
         self._store()
-        agent, ints = self.agent, self.ints
+        agent = self.agent
         if ints[CODE] == PYTHON:
             s, a, r, s2_, tau, done_f, _ = self.rows[ints[N_ROWS] - 1].tolist()
             agent._learn(Transition(int(s), int(a), r, int(s2_), tau, bool(done_f)))   # may assign a module
@@ -168,18 +256,19 @@ class Play:
             planner._finish(int(ints[RESULT]), planner.n_backups)
         agent.steps += 1
         self._load()
-        _count_use(self.ints, self.agent.max_modules, agent.selected)
-        if not act or done:
+        _count_use(ints, agent.max_modules, agent.selected)
+        if ints[N_ROWS] == len(self.rows):
+            self._grow()
+        if not ints[ACT] or ints[DONE]:
             return -1
-        return int(_act(self._mods, self.ints, self.floats, self.holder.ints, self.holder.floats, self.explore,
-                        self.rng_state, s2))
+        return self._first_action(int(ints[S2]))
 
     def close(self) -> None:
         """End the episode: the agent's counters, selection and tables' bookkeeping as plain observe + act
         would have left them."""
         if self.compiled:
             self._store()
-        self.decide = self._decide_python
+        self.step = self._step_python
 
     # --------------------------------------------------------------- what it logged
     def transitions(self) -> np.ndarray:
@@ -198,37 +287,43 @@ class Play:
 
     def most_used(self) -> int | None:
         """The module that observed most transitions (ties: the first used), None if none."""
-        return self._most_used(self.ints[HEADER + 2 * self.agent.max_modules:].tolist())
-
-    @staticmethod
-    def _most_used(counts: list[int]) -> int | None:
-        M = len(counts) // 2
-        used, first = counts[:M], counts[M:]
-        if not any(used):
-            return None
-        return max(range(M), key=lambda k: (used[k], -first[k]))
+        k = _most_used(self.ints, self.agent.max_modules)
+        return None if k < 0 else int(k)
 
     def summary(self) -> dict:
         """The episode's per-learner record: the module used most (the selected one if none), the
         transitions per module, each module's reliability (``ModularAgent.reliabilities``, compiled:
-        the same sums in the same order) rounded to 6 places, the mean prediction error (None if none)."""
-        agent = self.agent
-        K, w = len(agent.modules), agent._window
-        counts = self.ints[HEADER + 2 * agent.max_modules:].tolist()    # transitions per module, first uses
-        most = self._most_used(counts)
-        reliability = _reliabilities(w._ll, w._pos, K, self._reliability).tolist()[:K]
-        errors = self.errors()
-        return {"module": agent.selected if most is None else most, "module_steps": counts[:K],
-                "n_modules": K, "reliability": [round(r, 6) for r in reliability],
-                "prediction_error": round(float(np.add.reduce(errors) / errors.size), 6) if errors.size else None}
+        the same sums in the same order) rounded to 6 places, the mean prediction error (None if none;
+        np.mean's sum: numpy's own reduction, over the log's column)."""
+        agent, ints = self.agent, self.ints
+        K, M, w = len(agent.modules), agent.max_modules, agent._window
+        most, unknown = _summarize(w._ll, w._pos, ints, self.rows, K, M, self._reliability)
+        n = int(ints[N_ROWS])
+        mean = None
+        if n > unknown:
+            errors = self.rows[:n, 6]
+            if unknown:
+                errors = errors[errors == errors]
+            mean = round(float(np.add.reduce(errors) / errors.size), 6)
+        return {"module": agent.selected if most < 0 else int(most),
+                "module_steps": ints[HEADER + 2 * M:HEADER + 2 * M + K].tolist(), "n_modules": K,
+                "reliability": [round(r, 6) for r in self._reliability[:K].tolist()], "prediction_error": mean}
 
     # -------------------------------------------------------------------- internals
     def _rate(self) -> float:
         return float(exploration_rate(self.explore, self.agent.modules[self.agent.selected].experience))
 
+    def _first_action(self, state: int) -> int:
+        if self.compiled:
+            return int(_act(self._packed.ctx, state))
+        action = self.agent.act(state, self._rate(), ArrayRNG(self.rng_state))
+        self.holder.start(state, action)
+        return action
+
     def _load(self) -> None:
-        """Agent -> arrays (its scalars, each module's entry count and experience), then bind the kernel
-        (slice assignments: each numpy item access costs, with the caches cold between episodes)."""
+        """Agent -> arrays (its scalars, each module's entry count and experience), then pack them for the
+        kernel of its number of modules, or, past those, play on in Python (slice assignments: each numpy
+        item access costs, with the caches cold between episodes)."""
         agent, ints, M = self.agent, self.ints, self.agent.max_modules
         modules = agent.modules
         K = len(modules)
@@ -237,14 +332,25 @@ class Play:
         ints[HEADER:HEADER + K] = [m.model._n_ent for m in modules]
         ints[HEADER + M:HEADER + 2 * M] = 0
         self.floats[:K] = [m.model.total for m in modules]
-        self._mods = tuple([m.arrays() for m in modules])
-        self._bind()
+        if K > len(_STEPS):
+            self.compiled, self.step = False, self._step_python
+            return
+        self._pack()
+        self.step = partial(_STEPS[K - 1], self._packed.ctx)
 
-    def _bind(self) -> None:
-        w, h = self.agent._window, self.holder
-        self.decide = partial(_decide, self._mods, w._t, w._ll, w._known, w._pos, self.agent._allowed_or_all(),
-                              self.agent._consts, self.ints, self.floats, self.rows, h.ints, h.floats, self.explore,
-                              self.rng_state)
+    def _pack(self) -> None:
+        w, h, packed = self.agent._window, self.holder, self._packed
+        packed.put(0, (h.discretizer._meta, h.discretizer._edges, h.params, h.ints, h.floats, w._t, w._ll, w._known,
+                       w._pos, self.agent._allowed_or_all(), self.agent._consts, self.ints, self.floats, self.rows,
+                       self.explore, self.rng_state), FIXED_KINDS)
+        for k, m in enumerate(self.agent.modules):
+            packed.put(FIRST_MODULE + PER_MODULE * k, m.arrays(), MODULE_KINDS)
+
+    def _grow(self) -> None:
+        """Twice the room in the log (its arrays packed again)."""
+        self.rows = np.concatenate([self.rows, np.zeros_like(self.rows)])
+        if self.compiled:
+            self._pack()
 
     def _store(self) -> None:
         """Arrays -> agent."""
@@ -262,17 +368,22 @@ class Play:
             m.planner.backups += done
         self.ints[HEADER + M:HEADER + 2 * M] = 0
 
-    def _decide_python(self, s2: int, done: bool, act: bool) -> int:
-        """``decide`` on ``ModularAgent.observe_act`` (soft selection, or the compiled step off)."""
-        agent, h, n = self.agent, self.holder, int(self.ints[N_ROWS])
-        if n >= len(self.rows):
-            return FULL
+    def _step_python(self, obs: np.ndarray, reward: float, tau: float, ended: bool, done: bool) -> int:
+        """``step`` on ``Holder.advance`` and ``ModularAgent.observe_act`` (soft selection, or the compiled
+        step off)."""
+        s2 = self.holder.advance(obs, reward, tau, ended)
+        if s2 < 0:
+            return KEEP
+        agent, h, ints = self.agent, self.holder, self.ints
+        n, act = int(ints[N_ROWS]), not ended
         s, a, r, tau = h.state, h.action, h.reward, h.duration
         selected, action = agent.observe_act(s, a, r, None if done else s2, tau, done, act and not done,
                                              self.explore, self.rng_state)
         self.rows[n] = (s, a, r, -1 if done else s2, tau, float(done), agent.last_prediction_error)
-        self.ints[N_ROWS] = n + 1
-        _count_use(self.ints, agent.max_modules, selected)
+        ints[N_ROWS] = n + 1
+        if n + 1 == len(self.rows):
+            self._grow()
+        _count_use(ints, agent.max_modules, selected)
         if not act or done:
             return -1
         h.start(s2, action)

@@ -12,11 +12,13 @@ import math
 import numpy as np
 import pytest
 
+import mas.play
+
 from mas import Discretizer, ModularAgent
 from mas._rng import restore, state_of
 from mas.holding import Holder
 from mas.modular_agent import exploration, exploration_rate
-from mas.play import Play, _reliabilities
+from mas.play import KEEP, Play, _reliabilities
 from mas.synthetic import TabularMDP
 from tests.test_mas_modular_agent import _state as agent_state   # everything observe and act touch
 
@@ -81,13 +83,12 @@ def fast_episode(play, rng_state, obs, step):
     while True:
         actions.append(action)
         obs, r, tau, done, ended = step(action)
-        s2 = play.holder.advance(obs, r, tau, ended)
-        if s2 < 0:
+        decided = play.step(obs, r, tau, ended, done)
+        if decided == KEEP:
             continue
-        action = play.decide(s2, done, not ended)
-        if action < -1:
-            action = play.resolve(action, s2, done, not ended)
+        action = play.resolve(decided) if decided < -1 else decided
         if ended:
+            assert action == -1
             play.close()
             return actions
         assert action >= 0
@@ -99,8 +100,11 @@ def make_agents(selection):
     return ModularAgent(S, A, **kw), ModularAgent(S, A, **kw)
 
 
-@pytest.mark.parametrize("selection, compiled", [("hard", True), ("hard", False), ("soft", True)])
-def test_play_equals_observe_then_act(selection, compiled):
+@pytest.mark.parametrize("selection, compiled, kernels", [("hard", True, 4), ("hard", True, 1), ("hard", False, 4),
+                                                     ("soft", True, 4)])
+def test_play_equals_observe_then_act(selection, compiled, kernels, monkeypatch):
+    """(kernels 1: past one module the Play goes on in Python, from the step that assigned the second.)"""
+    monkeypatch.setattr(mas.play, "_STEPS", mas.play._STEPS[:kernels])
     fast, slow = make_agents(selection)
     fast.compiled = compiled
     disc = discretizer()
@@ -156,6 +160,7 @@ def test_play_equals_observe_then_act(selection, compiled):
     assert fast.n_modules >= 2 and fast.spawn_steps
     if selection == "hard" and compiled:
         assert resolved > 10                                     # Python finished assignment and growth steps
+        assert play.compiled == (fast.n_modules <= kernels)
 
 
 def test_holder_accumulates_until_the_state_changes_or_the_hold_ends():

@@ -21,7 +21,7 @@ from mas import Discretizer, ModularAgent
 from mas._rng import restore, state_of
 from mas.holding import Holder
 from mas.modular_agent import exploration
-from mas.play import Play
+from mas.play import KEEP, Play
 from trainers.config import StrictModel
 
 
@@ -161,8 +161,8 @@ class TabularTeam:
                      epsilon: dict[str, float] | None = None) -> EpisodeStats:
         """One episode; learners observe (and learn, if learning) every transition.
 
-        Per env step each learner's ``Holder`` advances in one compiled call; when its hold ends, one
-        ``Play.decide`` call learns the transition and picks the next action, drawing from this team's
+        Per env step each learner's ``Play.step`` is one compiled call: it discretises and holds, and when
+        the hold ends it learns the transition and picks the next action, drawing from this team's
         generator through its PCG64 state (``mas._rng``: the Generator's own draws)."""
         clock = time.perf_counter
         t0 = clock()
@@ -180,7 +180,7 @@ class TabularTeam:
                 play.explore_with(cfg.epsilon if fixed is None else fixed, cfg.epsilon_min if fixed is None else None,
                                   cfg.epsilon_halflife)
                 actions[name] = play.open(self.discretizers[name](obs[name]))
-                plays.append((name, play.holder.advance, play))
+                plays.append((name, play))
             frame_dt, first = self.frame_dt, env.possible_agents[0]
             frames = steps = 0
             while True:
@@ -192,27 +192,25 @@ class TabularTeam:
                 steps += 1
                 tau = last["frames"] * frame_dt
                 ended = not env.agents
-                for name, advance, play in plays:
-                    s2 = advance(obs[name], float(rewards[name]), tau, ended)
-                    if s2 < 0:
-                        continue   # same abstract state: keep the action going
-                    done = bool(terms[name])
-                    action = play.decide(s2, done, not ended)   # (rebound when Python resolves a step)
+                for name, play in plays:
+                    action = play.step(obs[name], float(rewards[name]), tau, ended, bool(terms[name]))
                     if action < -1:
-                        action = play.resolve(action, s2, done, not ended)
+                        if action == KEEP:
+                            continue   # same abstract state: keep the action going
+                        action = play.resolve(action)   # (which may rebind play.step)
                     actions[name] = action
                 if ended:
                     break
         finally:
-            for _, _, play in plays:
+            for _, play in plays:
                 play.close()
             restore(rng_state, self.rng)
         for name, agent in self.agents.items():
             if agent.learning:
                 agent.replan(self.configs[name].episode_backups)  # propagate the outcome between episodes
-        self.last_transitions = {name: play.transitions() for name, _, play in plays} if self.record else None
-        per_agent = {name: play.summary() for name, _, play in plays}
-        acted = {name: play.holder.acted for name, _, play in plays}
+        self.last_transitions = {name: play.transitions() for name, play in plays} if self.record else None
+        per_agent = {name: play.summary() for name, play in plays}
+        acted = {name: play.holder.acted for name, play in plays}
         learner_s = clock() - t0 - env_s   # the per-episode statistics above count as the learner's
         return EpisodeStats(outcome=last["outcome"], passes=int(last.get("passes", 0)), frames=frames, steps=steps,
                             info=last, agents=per_agent, actions=acted, learner_s=learner_s, env_s=env_s)

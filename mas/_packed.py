@@ -1,0 +1,74 @@
+"""Many arrays handed to a compiled kernel as one: an int64 array of (address, shape) slots.
+
+numba types and unboxes every array argument on every call, and arrays inside a tuple are typed in
+Python; with the CPU caches cold between two env steps that costs ~0.2-0.5 us an array. A kernel the
+play loop calls on every env step with ~30 arrays (``mas.play``) would spend most of its time there.
+``Packed`` writes each array's address and shape once (again only for an array that was replaced),
+and the kernel takes that one int64 array and rebuilds its views (``f8_1(ctx, j)``: the float64
+vector of slot j, ...), which costs nothing.
+
+The views do not own their memory: whoever packs must hold the arrays (``Packed`` does) and pack
+again before a kernel runs on a slot whose array was replaced. ``Packed.put`` refuses an array of
+another dtype or number of dimensions than its slot's kind, or one not C-contiguous and writeable.
+"""
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+from numba import carray, njit, types
+from numba.extending import intrinsic
+from numba.np.unsafe.ndarray import to_fixed_tuple
+
+SLOT = 4                              # int64s per slot: the address, then up to three dimensions
+
+KINDS = {"f8_1": (np.float64, 1), "f8_2": (np.float64, 2), "f8_3": (np.float64, 3), "i8_1": (np.int64, 1),
+         "i8_2": (np.int64, 2), "b1_2": (np.bool_, 2), "u8_1": (np.uint64, 1)}
+
+
+@intrinsic
+def _pointer(typingctx, address):
+    """int64 -> void*."""
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], context.get_value_type(types.voidptr))
+    return types.voidptr(types.int64), codegen
+
+
+def _accessor(dtype, ndim: int):
+    """The view of a slot holding a C-contiguous ``dtype`` array of ``ndim`` dimensions."""
+    @njit(cache=True)
+    def view(ctx, j):
+        b = SLOT * j
+        return carray(_pointer(ctx[b]), to_fixed_tuple(ctx[b + 1:b + 1 + ndim], ndim), dtype)
+    return view
+
+
+f8_1, f8_2, f8_3 = _accessor(np.float64, 1), _accessor(np.float64, 2), _accessor(np.float64, 3)
+i8_1, i8_2 = _accessor(np.int64, 1), _accessor(np.int64, 2)
+b1_2, u8_1 = _accessor(np.bool_, 2), _accessor(np.uint64, 1)
+
+
+class Packed:
+    """``slots`` arrays as ``ctx`` (int64, ``SLOT`` per slot) for the accessors above; holds them."""
+
+    def __init__(self, slots: int):
+        self.ctx = np.zeros(SLOT * slots, dtype=np.int64)
+        self._held: list = [None] * slots
+
+    def put(self, start: int, arrays: Sequence[np.ndarray], kinds: Sequence[str]) -> None:
+        """Slots ``start``, ``start + 1``, ... hold ``arrays``, each of its kind (a ``KINDS`` key); an
+        array already held there is not looked at again (arrays are replaced, not reshaped, here)."""
+        held, ctx = self._held, self.ctx
+        for j, (a, kind) in enumerate(zip(arrays, kinds), start):
+            if a is held[j]:
+                continue
+            dtype, ndim = KINDS[kind]
+            if not (isinstance(a, np.ndarray) and a.dtype == dtype and a.ndim == ndim and a.flags.c_contiguous
+                    and a.flags.writeable):
+                raise TypeError(f"slot {j} takes a writeable C-contiguous {np.dtype(dtype).name} array of "
+                                f"{ndim} dimensions, got {getattr(a, 'dtype', type(a).__name__)} "
+                                f"{getattr(a, 'shape', '')}")
+            b = SLOT * j
+            ctx[b] = a.ctypes.data
+            ctx[b + 1:b + 1 + ndim] = a.shape
+            held[j] = a
