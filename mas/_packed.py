@@ -18,7 +18,6 @@ from typing import Sequence
 import numpy as np
 from numba import carray, njit, types
 from numba.extending import intrinsic
-from numba.np.unsafe.ndarray import to_fixed_tuple
 
 SLOT = 4                              # int64s per slot: the address, then up to three dimensions
 
@@ -34,18 +33,42 @@ def _pointer(typingctx, address):
     return types.voidptr(types.int64), codegen
 
 
-def _accessor(dtype, ndim: int):
-    """The view of a slot holding a C-contiguous ``dtype`` array of ``ndim`` dimensions."""
-    @njit(cache=True)
-    def view(ctx, j):
-        b = SLOT * j
-        return carray(_pointer(ctx[b]), to_fixed_tuple(ctx[b + 1:b + 1 + ndim], ndim), dtype)
-    return view
+# One view per kind: carray needs the dtype and the number of dimensions when it is compiled (and
+# numba's on-disk cache keeps functions made in a closure under one name, where concurrent processes
+# compiling them overwrite each other's entries).
+@njit(cache=True)
+def f8_1(ctx, j):
+    return carray(_pointer(ctx[SLOT * j]), (ctx[SLOT * j + 1],), np.float64)
 
 
-f8_1, f8_2, f8_3 = _accessor(np.float64, 1), _accessor(np.float64, 2), _accessor(np.float64, 3)
-i8_1, i8_2 = _accessor(np.int64, 1), _accessor(np.int64, 2)
-b1_2, u8_1 = _accessor(np.bool_, 2), _accessor(np.uint64, 1)
+@njit(cache=True)
+def f8_2(ctx, j):
+    return carray(_pointer(ctx[SLOT * j]), (ctx[SLOT * j + 1], ctx[SLOT * j + 2]), np.float64)
+
+
+@njit(cache=True)
+def f8_3(ctx, j):
+    return carray(_pointer(ctx[SLOT * j]), (ctx[SLOT * j + 1], ctx[SLOT * j + 2], ctx[SLOT * j + 3]), np.float64)
+
+
+@njit(cache=True)
+def i8_1(ctx, j):
+    return carray(_pointer(ctx[SLOT * j]), (ctx[SLOT * j + 1],), np.int64)
+
+
+@njit(cache=True)
+def i8_2(ctx, j):
+    return carray(_pointer(ctx[SLOT * j]), (ctx[SLOT * j + 1], ctx[SLOT * j + 2]), np.int64)
+
+
+@njit(cache=True)
+def b1_2(ctx, j):
+    return carray(_pointer(ctx[SLOT * j]), (ctx[SLOT * j + 1], ctx[SLOT * j + 2]), np.bool_)
+
+
+@njit(cache=True)
+def u8_1(ctx, j):
+    return carray(_pointer(ctx[SLOT * j]), (ctx[SLOT * j + 1],), np.uint64)
 
 
 class Packed:
