@@ -33,40 +33,41 @@ def _pointer(typingctx, address):
     return types.voidptr(types.int64), codegen
 
 
-# One view per kind: carray needs the dtype and the number of dimensions when it is compiled (and
-# numba's on-disk cache keeps functions made in a closure under one name, where concurrent processes
-# compiling them overwrite each other's entries).
-@njit(cache=True)
+# One view per kind: carray needs the dtype and the number of dimensions when it is compiled. Each has
+# one explicit signature, compiled (or loaded from numba's on-disk cache) at import: called with a
+# constant slot, numba would otherwise compile a version per constant, and processes compiling such
+# versions in different orders can overwrite each other's cache entries.
+@njit("float64[::1](int64[::1], int64)", cache=True)
 def f8_1(ctx, j):
     return carray(_pointer(ctx[SLOT * j]), (ctx[SLOT * j + 1],), np.float64)
 
 
-@njit(cache=True)
+@njit("float64[:, ::1](int64[::1], int64)", cache=True)
 def f8_2(ctx, j):
     return carray(_pointer(ctx[SLOT * j]), (ctx[SLOT * j + 1], ctx[SLOT * j + 2]), np.float64)
 
 
-@njit(cache=True)
+@njit("float64[:, :, ::1](int64[::1], int64)", cache=True)
 def f8_3(ctx, j):
     return carray(_pointer(ctx[SLOT * j]), (ctx[SLOT * j + 1], ctx[SLOT * j + 2], ctx[SLOT * j + 3]), np.float64)
 
 
-@njit(cache=True)
+@njit("int64[::1](int64[::1], int64)", cache=True)
 def i8_1(ctx, j):
     return carray(_pointer(ctx[SLOT * j]), (ctx[SLOT * j + 1],), np.int64)
 
 
-@njit(cache=True)
+@njit("int64[:, ::1](int64[::1], int64)", cache=True)
 def i8_2(ctx, j):
     return carray(_pointer(ctx[SLOT * j]), (ctx[SLOT * j + 1], ctx[SLOT * j + 2]), np.int64)
 
 
-@njit(cache=True)
+@njit("boolean[:, ::1](int64[::1], int64)", cache=True)
 def b1_2(ctx, j):
     return carray(_pointer(ctx[SLOT * j]), (ctx[SLOT * j + 1], ctx[SLOT * j + 2]), np.bool_)
 
 
-@njit(cache=True)
+@njit("uint64[::1](int64[::1], int64)", cache=True)
 def u8_1(ctx, j):
     return carray(_pointer(ctx[SLOT * j]), (ctx[SLOT * j + 1],), np.uint64)
 

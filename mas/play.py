@@ -111,7 +111,8 @@ def _decide(mods, wt, wll, wknown, wpos, allowed, consts, ints, floats, rows, ho
     return action
 
 
-@njit(cache=True)
+@njit("Tuple((float64[::1], int64[::1], float64[:, ::1], int64[:, ::1], float64[::1], int64[::1], "
+      "float64[:, :, ::1]))(int64[::1], int64)", cache=True)   # (one signature: see mas._packed's views)
 def _module(ctx, k):
     """Module k's packed arrays, as ``LearningModule.arrays()``."""
     j = FIRST_MODULE + PER_MODULE * k
