@@ -1,7 +1,7 @@
 """Learner speed in the Fig. 7 runs: learner time as a fraction of env time, and the Fig. 7 wall time.
 
-1. One run of ``configs/pass3on1_multi_schedule.yaml`` in this process (``--trials``, default the
-   config's 750): per trial, the learner time (discretising, action selection, model update,
+1. One run of ``configs/pass3on1_multi_schedule.yaml`` (or ``--config``, e.g. the Table 1 duel's
+   ``configs/duel1v1.yaml``) in this process (``--trials``, default the config's: 750): per trial, the learner time (discretising, action selection, model update,
    prioritized-sweeping planning, module selection and assignment, the between-episode replan, the
    episode's per-learner record) and the env time (``env.reset`` and ``env.step``: physics, sensors),
    both measured in the same run. Target: learner / env <= 5 %. A second run with timers around
@@ -12,7 +12,7 @@
 2. The wall time of the four Fig. 7 runs (one seed each) on ``--workers`` processes (default 2),
    as ``mas reproduce fig7 --seeds 1`` runs them (TensorBoard off). Target: <= 2 minutes on 2 cores.
 
-    python benchmarks/learner_speed.py [--trials N] [--workers 2] [--skip-fig7]
+    python benchmarks/learner_speed.py [--config C] [--trials N] [--workers 2] [--skip-fig7]
 """
 from __future__ import annotations
 
@@ -31,9 +31,12 @@ from trainers.tabular import TabularTeam, episode_seed  # noqa: E402
 from mas import ModularAgent  # noqa: E402
 
 
-def _train(n: int) -> tuple[float, float, int, float]:
-    """(learner s, env s, decisions, wall s) of the first n trials of the Fig. 7 multi-module run."""
-    config = load_config(ROOT / "configs" / "pass3on1_multi_schedule.yaml")
+FIG7_MULTI = ROOT / "configs" / "pass3on1_multi_schedule.yaml"
+
+
+def _train(n: int, path: Path = FIG7_MULTI) -> tuple[float, float, int, float]:
+    """(learner s, env s, env steps, wall s) of the first n trials of the run of config ``path``."""
+    config = load_config(path)
     env = make_env(config.game)
     team = TabularTeam(env, config.algo.learners, config.seed)
     learner = env_s = 0.0
@@ -49,7 +52,7 @@ def _train(n: int) -> tuple[float, float, int, float]:
     return learner, env_s, steps, wall
 
 
-def _breakdown(n: int) -> tuple[dict[str, float], dict[str, int]]:
+def _breakdown(n: int, path: Path = FIG7_MULTI) -> tuple[dict[str, float], dict[str, int]]:
     """Seconds per part of the learner time, from a second run with timers around the learner's calls
     (held / decided: the compiled env steps that kept the action, and those that also decided, i.e. model
     update, planning, module selection and the next action; resolve: what Python finishes of one (module
@@ -94,7 +97,7 @@ def _breakdown(n: int) -> tuple[dict[str, float], dict[str, int]]:
     timed(Play, "summary", "records")
     timed(ModularAgent, "replan", "replan")
     try:
-        learner, _, steps, _ = _train(n)
+        learner, _, steps, _ = _train(n, path)
     finally:
         for owner, attr, fn in restore:
             setattr(owner, attr, fn)
@@ -103,15 +106,15 @@ def _breakdown(n: int) -> tuple[dict[str, float], dict[str, int]]:
     return spent, calls
 
 
-def learner_fraction(trials: int | None) -> None:
-    n = trials or load_config(ROOT / "configs" / "pass3on1_multi_schedule.yaml").trials
-    learner, env_s, steps, wall = _train(n)
-    print(f"learner vs env, {n} trials of pass3on1_multi_schedule (one process):")
+def learner_fraction(trials: int | None, path: Path = FIG7_MULTI) -> None:
+    n = trials or load_config(path).trials
+    learner, env_s, steps, wall = _train(n, path)
+    print(f"learner vs env, {n} trials of {path.stem} (one process):")
     print(f"  env time per trial      {1e3 * env_s / n:8.2f} ms   ({steps / n:.1f} env steps per trial)")
     print(f"  learner time per trial  {1e3 * learner / n:8.2f} ms")
     print(f"  learner / env           {learner / env_s:8.2%}   (target <= 5 %)")
     print(f"  wall                    {wall:8.1f} s")
-    parts, calls = _breakdown(n)
+    parts, calls = _breakdown(n, path)
     total = sum(parts.values())
     print("  where the learner time goes (a second run with timers around each call; shares of its learner time,")
     print("  and per call, timer included; the loop per env step):")
@@ -139,11 +142,13 @@ def fig7_wall(workers: int) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--config", type=Path, default=FIG7_MULTI, help="the learner's run (default: Fig. 7 "
+                        "multi-module with schedule)")
     parser.add_argument("--trials", type=int, help="trials of the learner-fraction run (default: the config's)")
     parser.add_argument("--workers", type=int, default=2, help="processes for the Fig. 7 wall time (2)")
     parser.add_argument("--skip-fig7", action="store_true", help="only the learner fraction")
     args = parser.parse_args()
-    learner_fraction(args.trials)
+    learner_fraction(args.trials, args.config)
     if not args.skip_fig7:
         fig7_wall(args.workers)
 
