@@ -1,11 +1,10 @@
 """Many arrays handed to a compiled kernel as one: an int64 array of (address, shape) slots.
 
 numba types and unboxes every array argument on every call, and arrays inside a tuple are typed in
-Python; with the CPU caches cold between two env steps that costs ~0.2-0.5 us an array. A kernel the
-play loop calls on every env step with ~30 arrays (``mas.play``) would spend most of its time there.
-``Packed`` writes each array's address and shape once (again only for an array that was replaced),
-and the kernel takes that one int64 array and rebuilds its views (``f8_1(ctx, j)``: the float64
-vector of slot j, ...), which costs nothing.
+Python, which costs most with the CPU caches cold between two env steps. The play loop's kernel
+(``mas.play``), called on every env step, needs ~30 arrays. ``Packed`` writes each array's address and
+shape once (again only for an array that was replaced), and the kernel takes that one int64 array and
+rebuilds its views (``f8_1(ctx, j)``: the float64 vector of slot j, ...), which costs nothing.
 
 The views do not own their memory: whoever packs must hold the arrays (``Packed`` does) and pack
 again before a kernel runs on a slot whose array was replaced. ``Packed.put`` refuses an array of
