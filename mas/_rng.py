@@ -1,6 +1,6 @@
 """NumPy's PCG64 draws inside compiled code: ``Generator.random()`` and ``Generator.integers(n)``.
 
-The play loop acts inside one compiled call per decision (``mas._agent_kernel.decide``), and passing a
+The play loop acts inside one compiled call per env step (``mas.play``), and passing a
 ``numpy.random.Generator`` into numba costs ~12 us a call. So the generator's state travels as six
 uint64 (``state_of``: the 128-bit LCG state and increment, high words first, then ``has_uint32`` and
 ``uinteger``, the 32-bit half it keeps for the next 32-bit draw), the kernels below advance it exactly

@@ -44,6 +44,7 @@ import math
 import numpy as np
 
 from mas._agent_kernel import DONE, PYTHON, ROW, TRAINED, first_bad_row, observe_one, replay_seq
+from mas._agent_kernel import exploration_rate as compiled_rate
 from mas._rng import ArrayRNG
 from mas._snapshot import check_index, expect
 from mas.forward_model import Transition
@@ -206,8 +207,7 @@ class ModularAgent:
         selected = self.observe(s, a, r, s2, tau, done)
         if not act or done:
             return selected, -1
-        e0, e_min, h = (float(x) for x in explore)
-        rate = exploration_rate(e0, None if math.isnan(e_min) else e_min, h, self.modules[selected].experience)
+        rate = float(compiled_rate(explore, self.modules[selected].experience))
         return selected, self.act(s2, rate, ArrayRNG(rng_state))
 
     def _allowed_or_all(self) -> np.ndarray:
@@ -227,22 +227,17 @@ class ModularAgent:
             tuple([m.arrays() for m in modules]), n_ents, w._t, w._ll, w._known, w._pos, self._allowed_or_all(),
             s, a, r, s2, self.n_states if done else s2, tau, done, self.selected, self.lock, self.learning,
             self._may_spawn(), len(self._pending), self._consts)
-        self._after_step(ll, selected, code, k, result, Transition(s, a, r, s2, tau, done))
-        return self.selected
-
-    def _after_step(self, ll: float, selected: int, code: int, k: int, result: int, t: Transition) -> None:
-        """Python's part of a compiled step: the prediction error, the selection, the trained module's
-        bookkeeping (and a sweep to finish), or the whole learning step (``code`` PYTHON)."""
         self.last_prediction_error = 1.0 - math.exp(ll)
         self._set_selected(selected)
         if code == TRAINED:
-            module = self.modules[k]
-            module.model._n_ent = int(self._n_ents[k])
+            module = modules[k]
+            module.model._n_ent = int(n_ents[k])
             module.model.total += 1.0
             module.planner._finish(result, module.planner.n_backups)
         elif code == PYTHON:
-            self._learn(t)   # may assign a new module and select it
+            self._learn(Transition(s, a, r, s2, tau, done))   # may assign a new module and select it
         self.steps += 1
+        return self.selected
 
     def _set_selected(self, selected: int) -> None:
         if selected != self.selected:

@@ -36,7 +36,7 @@ from mas._packed import Packed, b1_2, f8_1, f8_2, f8_3, i8_1, i8_2, u8_1
 from mas._rng import ArrayRNG
 from mas.forward_model import Transition
 from mas.holding import ACTION, DURATION, REWARD, STATE, STEPS, Holder, _advance
-from mas.modular_agent import ModularAgent
+from mas.modular_agent import ModularAgent, exploration
 
 KEEP, RESOLVE, FULL = -2, -3, -4
 # Play.ints: the agent's scalars, the step Python finishes (s2, done, act, the action decided), then per
@@ -182,15 +182,10 @@ def _most_used(ints, M):
 
 
 @njit(cache=True)
-def _summarize(wll, wpos, ints, rows, K, M, reliability):
-    """``Play.summary``'s compiled part: the reliabilities into ``reliability``; returns (``_most_used``,
-    the logged prediction errors that are nan)."""
+def _summarize(wll, wpos, ints, K, M, reliability):
+    """``Play.summary``'s compiled part: the reliabilities into ``reliability``; returns ``_most_used``."""
     _reliabilities(wll, wpos, K, reliability)
-    unknown = 0
-    for i in range(ints[N_ROWS]):
-        if rows[i, 6] != rows[i, 6]:
-            unknown += 1
-    return _most_used(ints, M), unknown
+    return _most_used(ints, M)
 
 
 @njit(cache=True)
@@ -225,8 +220,7 @@ class Play:
     # ------------------------------------------------------------------ the session
     def explore_with(self, epsilon: float, epsilon_min: float | None = None, halflife: float = 1.0) -> None:
         """Set the exploration (``mas.modular_agent.exploration``'s parameters), in place."""
-        e = self.explore
-        e[0], e[1], e[2] = epsilon, math.nan if epsilon_min is None else epsilon_min, halflife
+        self.explore[:] = exploration(epsilon, epsilon_min, halflife)
 
     def open(self, state: int) -> int:
         """Start an episode in ``state``: clear the log and counts, bind the agent; returns the first
@@ -295,17 +289,12 @@ class Play:
         """The episode's per-learner record: the module used most (the selected one if none), the
         transitions per module, each module's reliability (``ModularAgent.reliabilities``, compiled:
         the same sums in the same order) rounded to 6 places, the mean prediction error (None if none;
-        np.mean's sum: numpy's own reduction, over the log's column)."""
+        np.mean's sum: numpy's own reduction)."""
         agent, ints = self.agent, self.ints
         K, M, w = len(agent.modules), agent.max_modules, agent._window
-        most, unknown = _summarize(w._ll, w._pos, ints, self.rows, K, M, self._reliability)
-        n = int(ints[N_ROWS])
-        mean = None
-        if n > unknown:
-            errors = self.rows[:n, 6]
-            if unknown:
-                errors = errors[errors == errors]
-            mean = round(float(np.add.reduce(errors) / errors.size), 6)
+        most = _summarize(w._ll, w._pos, ints, K, M, self._reliability)
+        errors = self.errors()
+        mean = round(float(np.add.reduce(errors) / errors.size), 6) if errors.size else None
         return {"module": agent.selected if most < 0 else int(most),
                 "module_steps": ints[HEADER + 2 * M:HEADER + 2 * M + K].tolist(), "n_modules": K,
                 "reliability": [round(r, 6) for r in self._reliability[:K].tolist()], "prediction_error": mean}
