@@ -20,6 +20,7 @@ from numba import njit
 from mas.abstraction import Discretizer, state_of
 
 STATE, ACTION, STEPS = 0, 1, 2     # Holder.ints: the held transition; then env steps per action
+COUNTS = 3
 REWARD, DURATION = 0, 1            # Holder.floats
 
 
@@ -29,7 +30,7 @@ def _advance(meta, edges, n_obs, hold, ints, floats, obs, reward, tau, ended):
     Returns the new state when the hold ends (the state changed, ``ended``, or ``hold`` steps), else -1."""
     if obs.shape[0] != n_obs:
         raise ValueError("observation of the wrong length for this Discretizer")
-    ints[3 + ints[ACTION]] += 1
+    ints[COUNTS + ints[ACTION]] += 1
     floats[REWARD] += reward
     floats[DURATION] += tau
     ints[STEPS] += 1
@@ -48,7 +49,7 @@ class Holder:
         if hold < 1 or n_actions < 1:
             raise ValueError(f"need hold >= 1 and n_actions >= 1, got {hold}, {n_actions}")
         self.discretizer, self.n_actions, self.hold = discretizer, int(n_actions), int(hold)
-        self.ints = np.zeros(3 + self.n_actions, dtype=np.int64)
+        self.ints = np.zeros(COUNTS + self.n_actions, dtype=np.int64)
         self.floats = np.zeros(2)
         self.params = np.array([len(discretizer.obs_names), self.hold], dtype=np.int64)   # for packed kernels
         self.advance = partial(_advance, discretizer._meta, discretizer._edges, len(discretizer.obs_names),
@@ -64,7 +65,7 @@ class Holder:
         floats[REWARD] = floats[DURATION] = 0.0
 
     def clear_counts(self) -> None:
-        self.ints[3:] = 0
+        self.ints[COUNTS:] = 0
 
     @property
     def state(self) -> int:
@@ -84,4 +85,4 @@ class Holder:
 
     @property
     def acted(self) -> list[int]:
-        return self.ints[3:].tolist()
+        return self.ints[COUNTS:].tolist()

@@ -35,7 +35,7 @@ from mas._agent_kernel import PYTHON, TRAINED, _step, _window_sum, act_one, expl
 from mas._packed import Packed, b1_2, f8_1, f8_2, f8_3, i8_1, i8_2, u8_1
 from mas._rng import ArrayRNG
 from mas.forward_model import Transition
-from mas.holding import ACTION, DURATION, REWARD, STATE, STEPS, Holder, _advance
+from mas.holding import ACTION, COUNTS, DURATION, REWARD, STATE, STEPS, Holder, _advance
 from mas.modular_agent import ModularAgent, exploration
 
 KEEP, RESOLVE, FULL = -2, -3, -4
@@ -182,10 +182,82 @@ def _most_used(ints, M):
 
 
 @njit(cache=True)
-def _summarize(wll, wpos, ints, K, M, reliability):
-    """``Play.summary``'s compiled part: the reliabilities into ``reliability``; returns ``_most_used``."""
+def _block_sum(a, lo, n):
+    """numpy's sum of a block of at most 128 float64: in order below 8, else in 8 running sums."""
+    if n < 8:
+        total = 0.0
+        for i in range(lo, lo + n):
+            total += a[i]
+        return total
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    i = 8
+    while i < n - n % 8:
+        j = lo + i
+        r0 += a[j]
+        r1 += a[j + 1]
+        r2 += a[j + 2]
+        r3 += a[j + 3]
+        r4 += a[j + 4]
+        r5 += a[j + 5]
+        r6 += a[j + 6]
+        r7 += a[j + 7]
+        i += 8
+    total = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    for j in range(lo + i, lo + n):
+        total += a[j]
+    return total
+
+
+@njit(cache=True)
+def _pairwise_sum(a, lo, n):
+    """The sum of a[lo:lo + n] in numpy's order, so that it equals ``np.add.reduce`` bit for bit: numpy
+    halves a range of more than 128 (the half rounded down to a multiple of 8) and adds the two halves'
+    sums. Walked with a stack, not recursion: numba's cache does not reload recursive functions safely."""
+    if n <= 128:
+        return _block_sum(a, lo, n)
+    starts, sizes, phases = np.empty(64, np.int64), np.empty(64, np.int64), np.zeros(64, np.int64)
+    sums = np.empty(64)
+    starts[0], sizes[0], top, done = lo, n, 1, 0
+    while top:
+        k = top - 1
+        m = sizes[k]
+        half = m // 2 - (m // 2) % 8
+        if m <= 128:                 # a block: its sum waits for its sibling's
+            sums[done] = _block_sum(a, starts[k], m)
+            done += 1
+            top -= 1
+        elif phases[k] < 2:          # the left half, then the right half
+            right = phases[k]
+            phases[k] += 1
+            starts[top], sizes[top], phases[top] = starts[k] + right * half, half if right == 0 else m - half, 0
+            top += 1
+        else:                        # both halves summed
+            done -= 1
+            sums[done - 1] += sums[done]
+            top -= 1
+    return sums[0]
+
+
+@njit(cache=True)
+def _error_mean(rows, n):
+    """``np.mean`` of the first n rows' prediction errors that are not nan (nan if none), bit for bit."""
+    kept = np.empty(n)
+    m = 0
+    for i in range(n):
+        e = rows[i, 6]
+        if e == e:
+            kept[m] = e
+            m += 1
+    return _pairwise_sum(kept, 0, m) / m if m else math.nan
+
+
+@njit(cache=True)
+def _summarize(wll, wpos, ints, K, M, reliability, rows):
+    """``Play.summary``'s numbers: the reliabilities into ``reliability``; returns (``_most_used``, the
+    mean prediction error of the log, nan if none)."""
     _reliabilities(wll, wpos, K, reliability)
-    return _most_used(ints, M)
+    return _most_used(ints, M), _error_mean(rows, ints[N_ROWS])
 
 
 @njit(cache=True)
@@ -197,6 +269,13 @@ def _act(ctx, s):
                      exploration_rate(f8_1(ctx, EXPLORE), f8_1(ctx, FLOATS)[selected]), u8_1(ctx, RNG))
     _start_hold(i8_1(ctx, HOLD_I), f8_1(ctx, HOLD_F), s, action)
     return action
+
+
+@njit(cache=True)
+def _open_act(ctx, s):
+    """An episode's first action (``_act``), the Holder's steps per action cleared first."""
+    i8_1(ctx, HOLD_I)[COUNTS:] = 0
+    return _act(ctx, s)
 
 
 class Play:
@@ -227,12 +306,14 @@ class Play:
         action (held from ``state``)."""
         if not 0 <= state < self.agent.n_states:
             raise ValueError(f"state {state} out of range [0, {self.agent.n_states})")
-        self.ints[:] = 0
-        self.holder.clear_counts()
         self.compiled = self.agent.compiled and self.agent.selection == "hard"
         self.step = self._step_python
         if self.compiled:
-            self._load()
+            self._load(fresh=True)
+        if self.compiled:             # (unless _load found more modules than kernels)
+            return int(_open_act(self._packed.ctx, state))
+        self.ints[:] = 0
+        self.holder.clear_counts()
         return self._first_action(state)
 
     def resolve(self, code: int) -> int:
@@ -289,15 +370,15 @@ class Play:
         """The episode's per-learner record: the module used most (the selected one if none), the
         transitions per module, each module's reliability (``ModularAgent.reliabilities``, compiled:
         the same sums in the same order) rounded to 6 places, the mean prediction error (None if none;
-        np.mean's sum: numpy's own reduction)."""
+        compiled in np.mean's order of summation), all in one compiled call: numpy calls cost most with
+        the caches cold after an episode."""
         agent, ints = self.agent, self.ints
         K, M, w = len(agent.modules), agent.max_modules, agent._window
-        most = _summarize(w._ll, w._pos, ints, K, M, self._reliability)
-        errors = self.errors()
-        mean = round(float(np.add.reduce(errors) / errors.size), 6) if errors.size else None
+        most, mean = _summarize(w._ll, w._pos, ints, K, M, self._reliability, self.rows)
         return {"module": agent.selected if most < 0 else int(most),
                 "module_steps": ints[HEADER + 2 * M:HEADER + 2 * M + K].tolist(), "n_modules": K,
-                "reliability": [round(r, 6) for r in self._reliability[:K].tolist()], "prediction_error": mean}
+                "reliability": [round(r, 6) for r in self._reliability[:K].tolist()],
+                "prediction_error": round(mean, 6) if mean == mean else None}
 
     # -------------------------------------------------------------------- internals
     def _rate(self) -> float:
@@ -310,17 +391,23 @@ class Play:
         self.holder.start(state, action)
         return action
 
-    def _load(self) -> None:
-        """Agent -> arrays (its scalars, each module's entry count and experience), then pack them for the
-        kernel of its number of modules, or, past those, play on in Python (slice assignments: each numpy
-        item access costs, with the caches cold between episodes)."""
+    def _load(self, fresh: bool = False) -> None:
+        """Agent -> arrays (its scalars, each module's entry count and experience; ``fresh``: all of ``ints``,
+        the session's log and counts at 0), then pack them for the kernel of its number of modules, or,
+        past those, play on in Python (whole-slice assignments: each numpy call or item access costs, with
+        the caches cold between episodes)."""
         agent, ints, M = self.agent, self.ints, self.agent.max_modules
         modules = agent.modules
         K = len(modules)
-        ints[SELECTED:PENDING + 1] = (agent.selected, agent.lock, agent.steps, agent.learning,
-                                      agent.assign_modules and K < M and agent.allowed is None, len(agent._pending))
-        ints[HEADER:HEADER + K] = [m.model._n_ent for m in modules]
-        ints[HEADER + M:HEADER + 2 * M] = 0
+        head = [agent.selected, agent.lock, agent.steps, agent.learning,
+                agent.assign_modules and K < M and agent.allowed is None, len(agent._pending)]
+        n_ents = [m.model._n_ent for m in modules]
+        if fresh:
+            ints[:] = head + [0] * (HEADER - len(head)) + n_ents + [0] * (4 * M - K)
+        else:
+            ints[SELECTED:PENDING + 1] = head
+            ints[HEADER:HEADER + K] = n_ents
+            ints[HEADER + M:HEADER + 2 * M] = 0
         self.floats[:K] = [m.model.total for m in modules]
         if K > len(_STEPS):
             self.compiled, self.step = False, self._step_python
@@ -346,8 +433,8 @@ class Play:
         """Arrays -> agent."""
         agent, M = self.agent, self.agent.max_modules
         K = len(agent.modules)
-        head = self.ints[:N_ROWS + 1].tolist()
-        n_ents, backups = self.ints[HEADER:HEADER + K].tolist(), self.ints[HEADER + M:HEADER + M + K].tolist()
+        head = self.ints.tolist()   # (one numpy call)
+        n_ents, backups = head[HEADER:HEADER + K], head[HEADER + M:HEADER + M + K]
         agent._set_selected(head[SELECTED])
         agent.lock, agent.steps = head[LOCK], head[N_STEPS]
         n = head[N_ROWS]

@@ -18,7 +18,7 @@ from mas import Discretizer, ModularAgent
 from mas._rng import restore, state_of
 from mas.holding import Holder
 from mas.modular_agent import exploration, exploration_rate
-from mas.play import KEEP, Play, _reliabilities
+from mas.play import KEEP, Play, _error_mean, _pairwise_sum, _reliabilities
 from mas.synthetic import TabularMDP
 from tests.test_mas_modular_agent import _state as agent_state   # everything observe and act touch
 
@@ -145,8 +145,8 @@ def test_play_equals_observe_then_act(selection, compiled, kernels, monkeypatch)
         assert play.errors().tolist() == errors
         w = fast._window                                         # the compiled reliabilities, unrounded
         assert _reliabilities(w._ll, w._pos, fast.n_modules, np.empty(fast.n_modules)).tolist() == slow.reliabilities()
-        if errors:                                               # and the error mean as np.mean's
-            assert float(np.add.reduce(play.errors()) / len(errors)) == float(np.mean(errors))
+        mean = _error_mean(play.rows, len(observed))             # and the error mean as np.mean's, unrounded
+        assert (mean == float(np.mean(errors))) if errors else math.isnan(mean)
         summary = play.summary()
         assert summary["reliability"] == [round(r, 6) for r in slow.reliabilities()]
         assert summary["prediction_error"] == (round(float(np.mean(errors)), 6) if errors else None)
@@ -161,6 +161,20 @@ def test_play_equals_observe_then_act(selection, compiled, kernels, monkeypatch)
     if selection == "hard" and compiled:
         assert resolved > 10                                     # Python finished assignment and growth steps
         assert play.compiled == (fast.n_modules <= kernels)
+
+
+def test_compiled_error_mean_is_numpys_mean_bit_for_bit():
+    """The summary's mean (nan entries skipped) sums in numpy's pairwise order: every length through
+    several of numpy's 128-value blocks, with values across six decades so that the order shows."""
+    rng = np.random.default_rng(3)
+    for n in list(range(0, 300)) + [511, 512, 513, 1000, 1031, 4096]:
+        rows = np.zeros((max(n, 1), 7))
+        rows[:n, 6] = rng.random(n) * 10.0 ** rng.integers(-3, 3, n)
+        rows[:n, 6][rng.random(n) < 0.2] = np.nan
+        kept = rows[:n, 6][~np.isnan(rows[:n, 6])]
+        mean = _error_mean(rows, n)
+        assert (mean == np.mean(kept)) if kept.size else math.isnan(mean), n
+        assert _pairwise_sum(kept, 0, kept.size) == np.add.reduce(kept), n
 
 
 def test_holder_accumulates_until_the_state_changes_or_the_hold_ends():
