@@ -94,3 +94,65 @@ def test_fig7_multi_schedule_assigns_its_second_module_at_the_side_switch():
         env.close()
         on_time += agent.n_modules == 2 and 250 <= trial - 1 <= 261
     assert on_time >= 3
+
+
+def _duel_team():
+    from trainers.config import load_config
+    from trainers.games import make_env
+    from trainers.tabular import TabularTeam
+
+    config = load_config(ROOT / "configs" / "duel1v1.yaml")
+    env = make_env(config.game)
+    return env, TabularTeam(env, config.algo.learners, config.seed)
+
+
+def _episodes(env, team, trials, between=None):
+    from trainers.tabular import episode_seed
+
+    out = []
+    for k in range(trials):
+        stats = team.play_episode(env, episode_seed(0, k), options={"trial": k})
+        out.append((stats.outcome, stats.steps, stats.actions, stats.agents))
+        if between is not None:
+            between(k)
+    return out
+
+
+def test_team_generator_is_the_same_stream_however_it_is_held():
+    """A generator the team alone holds is copied in once and brought up to date only when asked for;
+    one handed out or in is kept up to date after every episode. Either way the draws are the same
+    stream, and a caller's draws between episodes come before the next episode's."""
+    import numpy as np
+
+    env, private = _duel_team()
+    want = _episodes(env, private, 12)
+    want_state = private.rng_state()
+    _, checked = _duel_team()                    # state asked for (a checkpoint) and set back each episode
+    assert _episodes(env, checked, 12, lambda k: checked.set_rng_state(checked.rng_state())) == want
+    assert checked.rng_state() == want_state
+    _, held = _duel_team()
+    mine = np.random.default_rng(np.random.SeedSequence((0, 0x7AB)))   # the team's own seeding
+    held.rng = mine
+    seen = []
+    assert _episodes(env, held, 12, lambda k: seen.append(mine.bit_generator.state)) == want
+    assert seen[-1] == want_state                # the caller's generator was advanced, episode by episode
+    assert len({repr(s) for s in seen}) == 12
+
+    def draw_then_set(team):                     # a caller's draw between episodes, two ways
+        def between(k):
+            if k % 3 == 0:
+                g = np.random.default_rng()
+                g.bit_generator.state = team.rng_state()
+                g.random()
+                team.set_rng_state(g.bit_generator.state)
+        return between
+    _, by_state = _duel_team()
+    by_state_run = _episodes(env, by_state, 12, draw_then_set(by_state))
+    _, by_draw = _duel_team()
+    assert _episodes(env, by_draw, 12, lambda k: by_draw.rng.random() if k % 3 == 0 else None) == by_state_run
+    assert by_draw.rng_state() == by_state.rng_state() != want_state
+    _, by_caller = _duel_team()                  # the caller drawing from its own generator, handed in
+    theirs = np.random.default_rng(np.random.SeedSequence((0, 0x7AB)))
+    by_caller.rng = theirs
+    assert _episodes(env, by_caller, 12, lambda k: theirs.random() if k % 3 == 0 else None) == by_state_run
+    assert by_state_run != want                  # (the draws did change the episodes)

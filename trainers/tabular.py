@@ -137,9 +137,45 @@ class TabularTeam:
         self._plays: dict[str, Play] = {}
         self.record = False             # keep each episode's observed transitions (last_transitions)
         self.last_transitions: dict[str, np.ndarray] | None = None
-        self.rng = np.random.default_rng(np.random.SeedSequence((seed, 0x7AB)))
+        # The action noise's generator. Episodes draw from a copy of its state (``mas._rng``); copying it
+        # in or out costs ~10-20 us, so a generator the team alone holds is copied in once and brought up
+        # to date only when asked for (``rng``, ``rng_state``); one handed out or in is kept up to date.
+        self._rng = np.random.default_rng(np.random.SeedSequence((seed, 0x7AB)))
         self._rng_state = np.zeros(6, dtype=np.uint64)
+        self._rng_shared = self._rng_in = self._rng_ahead = False
         self.frame_dt = env.world.params.frame_dt
+
+    @property
+    def rng(self) -> np.random.Generator:
+        """The action noise's generator, up to date; from now on kept up to date after every episode."""
+        self._rng_sync()
+        self._rng_shared = True
+        return self._rng
+
+    @rng.setter
+    def rng(self, generator: np.random.Generator) -> None:
+        """Draw from ``generator`` (the caller's: it is advanced after every episode)."""
+        self.use_rng(generator)
+        self._rng_shared = True
+
+    def use_rng(self, generator: np.random.Generator) -> None:
+        """Draw from ``generator`` from now on, the team's alone (e.g. a trial's own stream)."""
+        self._rng, self._rng_shared, self._rng_in, self._rng_ahead = generator, False, False, False
+
+    def rng_state(self) -> dict:
+        """The generator's ``bit_generator.state``, up to date."""
+        self._rng_sync()
+        return self._rng.bit_generator.state
+
+    def set_rng_state(self, state: dict) -> None:
+        self._rng.bit_generator.state = state
+        self._rng_in = self._rng_ahead = False
+
+    def _rng_sync(self) -> None:
+        if self._rng_ahead:
+            restore(self._rng_state, self._rng)
+            self._rng_ahead = False
+        self._rng_in = False   # (whoever asked may draw from it)
 
     def set_learning(self, learning: bool) -> None:
         for agent in self.agents.values():
@@ -168,7 +204,9 @@ class TabularTeam:
         t0 = clock()
         obs, info = env.reset(seed=seed, options=options)
         env_s = clock() - t0
-        rng_state = state_of(self.rng, self._rng_state)
+        if not self._rng_in:
+            state_of(self._rng, self._rng_state)
+            self._rng_in = True
         plays = []
         try:
             actions = dict.fromkeys(env.agents, 0)
@@ -204,7 +242,11 @@ class TabularTeam:
         finally:
             for _, play in plays:
                 play.close()
-            restore(rng_state, self.rng)
+            if self._rng_shared:     # up to date now, and copied in again next time
+                restore(self._rng_state, self._rng)
+                self._rng_in = False
+            else:
+                self._rng_ahead = True
         for name, agent in self.agents.items():
             if agent.learning:
                 agent.replan(self.configs[name].episode_backups)  # propagate the outcome between episodes

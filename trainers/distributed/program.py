@@ -192,7 +192,10 @@ class RecordingTeam:
         """Play trial ``trial`` (learning locally as the single-process run does); returns its result.
 
         Action noise from ``rng``, by default the trial's own stream ``trial_rng(seed, trial)``."""
-        self.team.rng = trial_rng(self.config.seed, trial) if rng is None else rng
+        if rng is None:
+            self.team.use_rng(trial_rng(self.config.seed, trial))
+        else:
+            self.team.rng = rng
         start = time.perf_counter()
         stats = self.team.play_episode(env, episode_seed(self.config.seed, trial), options={"trial": trial})
         rec = {**record_fields(trial, stats), "wall_s": time.perf_counter() - start}
@@ -235,10 +238,10 @@ class ModularLocal(Local):
         self.team.load(tables)
 
     def rng_state(self) -> Any:
-        return self.team.rng.bit_generator.state
+        return self.team.rng_state()
 
     def set_rng_state(self, state: Any) -> None:
-        self.team.rng.bit_generator.state = state
+        self.team.set_rng_state(state)
 
     def finish(self, logger, trials: int) -> None:
         logger.scalar("perf/learner_fraction", self.learner_s / max(self.env_s, 1e-9), trials)
