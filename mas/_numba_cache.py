@@ -31,14 +31,18 @@ except ImportError:   # not POSIX: numba stays unlocked
 
 @contextlib.contextmanager
 def _locked(directory: str, exclusive: bool):
-    """Hold the directory's cache lock; without a lock file (read-only directory) hold none."""
+    """Hold the directory's cache lock; where there can be none (a read-only directory, a file system
+    without locks) go on without it, as numba alone would."""
     try:
         fd = os.open(os.path.join(directory, LOCK_NAME), os.O_RDWR | os.O_CREAT, 0o666)
     except OSError:
         yield
         return
     try:
-        fcntl.flock(fd, fcntl.LOCK_EX if exclusive else fcntl.LOCK_SH)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX if exclusive else fcntl.LOCK_SH)
+        except OSError:   # a file system without locks (e.g. some NFS mounts): as numba alone
+            pass
         yield
     finally:
         os.close(fd)   # (closing releases the lock)

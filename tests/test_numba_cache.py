@@ -91,3 +91,22 @@ def test_install_is_idempotent_and_wraps_numbas_cache_file():
     save = IndexDataCacheFile.save
     assert getattr(save, "__mas_locked__", False)
     assert lock.install() and IndexDataCacheFile.save is save   # a second install wraps nothing twice
+
+
+def test_lock_steps_aside_where_there_can_be_none(tmp_path, monkeypatch):
+    """A cache folder where no lock file can be made, or a file system without locks: numba goes on
+    unlocked rather than failing to compile."""
+    import mas._numba_cache as lock
+
+    if lock.fcntl is None:
+        pytest.skip("no fcntl")
+    ran = []
+    with lock._locked(str(tmp_path / "missing"), exclusive=True):
+        ran.append("no folder")
+
+    def refuse(fd, op):
+        raise OSError(37, "No locks available")
+    monkeypatch.setattr(lock.fcntl, "flock", refuse)
+    with lock._locked(str(tmp_path), exclusive=False):
+        ran.append("no locks")
+    assert ran == ["no folder", "no locks"]
