@@ -62,9 +62,15 @@ def exploration_rate(epsilon: float, epsilon_min: float | None, halflife: float,
     return epsilon_min + (epsilon - epsilon_min) * halflife / (halflife + n)
 
 
-def exploration(epsilon: float, epsilon_min: float | None = None, halflife: float = 1.0) -> np.ndarray:
-    """``exploration_rate``'s parameters as ``ModularAgent.observe_act`` takes them."""
-    return np.array([epsilon, math.nan if epsilon_min is None else epsilon_min, halflife], dtype=np.float64)
+def exploration(epsilon: float, epsilon_min: float | None = None, halflife: float = 1.0,
+                out: np.ndarray | None = None) -> np.ndarray:
+    """``exploration_rate``'s parameters as ``ModularAgent.observe_act`` takes them (written into ``out``
+    if given: no array is made)."""
+    params = (epsilon, math.nan if epsilon_min is None else epsilon_min, halflife)
+    if out is None:
+        return np.array(params, dtype=np.float64)
+    out[:] = params
+    return out
 
 
 _STATE = ("selected", "allowed", "learning", "streak", "lock", "steps", "spawn_steps",

@@ -36,7 +36,7 @@ from mas._packed import Packed, b1_2, f8_1, f8_2, f8_3, i8_1, i8_2, u8_1
 from mas._rng import ArrayRNG
 from mas.forward_model import Transition
 from mas.holding import ACTION, COUNTS, DURATION, REWARD, STATE, STEPS, Holder, _advance
-from mas.modular_agent import ModularAgent
+from mas.modular_agent import ModularAgent, exploration
 
 KEEP, RESOLVE, FULL = -2, -3, -4
 # Play.ints: the agent's scalars, the step Python finishes (s2, done, act, the action decided), then per
@@ -299,7 +299,7 @@ class Play:
     # ------------------------------------------------------------------ the session
     def explore_with(self, epsilon: float, epsilon_min: float | None = None, halflife: float = 1.0) -> None:
         """Set the exploration (``mas.modular_agent.exploration``'s parameters), in place."""
-        self.explore[:] = (epsilon, math.nan if epsilon_min is None else epsilon_min, halflife)   # (exploration()'s)
+        exploration(epsilon, epsilon_min, halflife, out=self.explore)
 
     def open(self, state: int) -> int:
         """Start an episode in ``state``: clear the log and counts, bind the agent; returns the first

@@ -9,7 +9,10 @@ from pathlib import Path
 
 import pytest
 
+import mas._numba_cache
+
 ROOT = Path(__file__).resolve().parents[1]
+needs_flock = pytest.mark.skipif(mas._numba_cache.fcntl is None, reason="the lock is POSIX flock")
 
 KERNEL = textwrap.dedent("""
     from numba import njit
@@ -72,7 +75,7 @@ def _run_race(tmp_path: Path, mode: str) -> dict:
     return json.loads(reader.stdout.strip().splitlines()[-1])
 
 
-@pytest.mark.skipif(sys.platform == "win32", reason="the lock is POSIX flock")
+@needs_flock
 def test_concurrent_compiles_of_two_signatures_both_land_in_the_cache(tmp_path):
     result = _run_race(tmp_path, "locked")
     # both signatures load from the cache (unlocked, both processes take data file 1 and the index
@@ -82,24 +85,22 @@ def test_concurrent_compiles_of_two_signatures_both_land_in_the_cache(tmp_path):
     assert len(names) == 2, names
 
 
+@needs_flock
 def test_install_is_idempotent_and_wraps_numbas_cache_file():
     import mas._numba_cache as lock   # (importing mas installs it)
     from numba.core.caching import IndexDataCacheFile
 
-    if lock.fcntl is None:
-        pytest.skip("no fcntl")
     save = IndexDataCacheFile.save
     assert getattr(save, "__mas_locked__", False)
     assert lock.install() and IndexDataCacheFile.save is save   # a second install wraps nothing twice
 
 
+@needs_flock
 def test_lock_steps_aside_where_there_can_be_none(tmp_path, monkeypatch):
     """A cache folder where no lock file can be made, or a file system without locks: numba goes on
     unlocked rather than failing to compile."""
     import mas._numba_cache as lock
 
-    if lock.fcntl is None:
-        pytest.skip("no fcntl")
     ran = []
     with lock._locked(str(tmp_path / "missing"), exclusive=True):
         ran.append("no folder")

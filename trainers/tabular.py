@@ -140,9 +140,10 @@ class TabularTeam:
         # The action noise's generator. Episodes draw from a copy of its state (``mas._rng``); copying it
         # in or out costs ~10-20 us, so a generator the team alone holds is copied in once and brought up
         # to date only when asked for (``rng``, ``rng_state``); one handed out or in is kept up to date.
+        # _rng_in_copy: the copy is the current state (the generator may be behind it).
         self._rng = np.random.default_rng(np.random.SeedSequence((seed, 0x7AB)))
         self._rng_state = np.zeros(6, dtype=np.uint64)
-        self._rng_shared = self._rng_in = self._rng_ahead = False
+        self._rng_shared = self._rng_in_copy = False
         self.frame_dt = env.world.params.frame_dt
 
     @property
@@ -160,7 +161,7 @@ class TabularTeam:
 
     def use_rng(self, generator: np.random.Generator) -> None:
         """Draw from ``generator`` from now on, the team's alone (e.g. a trial's own stream)."""
-        self._rng, self._rng_shared, self._rng_in, self._rng_ahead = generator, False, False, False
+        self._rng, self._rng_shared, self._rng_in_copy = generator, False, False
 
     def rng_state(self) -> dict:
         """The generator's ``bit_generator.state``, up to date."""
@@ -169,13 +170,13 @@ class TabularTeam:
 
     def set_rng_state(self, state: dict) -> None:
         self._rng.bit_generator.state = state
-        self._rng_in = self._rng_ahead = False
+        self._rng_in_copy = False
 
     def _rng_sync(self) -> None:
-        if self._rng_ahead:
+        """The generator up to date; the next episode copies it in again (whoever asked may draw from it)."""
+        if self._rng_in_copy:
             restore(self._rng_state, self._rng)
-            self._rng_ahead = False
-        self._rng_in = False   # (whoever asked may draw from it)
+            self._rng_in_copy = False
 
     def set_learning(self, learning: bool) -> None:
         for agent in self.agents.values():
@@ -204,9 +205,9 @@ class TabularTeam:
         t0 = clock()
         obs, info = env.reset(seed=seed, options=options)
         env_s = clock() - t0
-        if not self._rng_in:
+        if not self._rng_in_copy:
             state_of(self._rng, self._rng_state)
-            self._rng_in = True
+            self._rng_in_copy = True
         plays = []
         try:
             actions = dict.fromkeys(env.agents, 0)
@@ -242,11 +243,8 @@ class TabularTeam:
         finally:
             for _, play in plays:
                 play.close()
-            if self._rng_shared:     # up to date now, and copied in again next time
-                restore(self._rng_state, self._rng)
-                self._rng_in = False
-            else:
-                self._rng_ahead = True
+            if self._rng_shared:
+                self._rng_sync()
         for name, agent in self.agents.items():
             if agent.learning:
                 agent.replan(self.configs[name].episode_backups)  # propagate the outcome between episodes
