@@ -9,10 +9,14 @@
    (discretise, hold: ``mas.holding``) and those that also decided (model update, planning, module
    selection, the next action: ``mas.play``), what Python finishes of them, the episode's start and
    end, its per-learner records, the between-episode replan and the rest: the team's per-step loop.
-2. The wall time of the four Fig. 7 runs (one seed each) on ``--workers`` processes (default 2),
+2. Where the rest of the learner time comes from: the first run's env outputs, recorded, are played back
+   to a fresh team, which makes the same decisions (checked trial by trial), so it does the same work,
+   but with nothing between its calls, its caches stay warm; and again with a sweep over ``--sweep-mb``
+   of memory (default 8) after each env step, standing in for what the env's step evicts.
+3. The wall time of the four Fig. 7 runs (one seed each) on ``--workers`` processes (default 2),
    as ``mas reproduce fig7 --seeds 1`` runs them (TensorBoard off). Target: <= 2 minutes on 2 cores.
 
-    python benchmarks/learner_speed.py [--config C] [--trials N] [--workers 2] [--skip-fig7]
+    python benchmarks/learner_speed.py [--config C] [--trials N] [--sweep-mb 8] [--workers 2] [--skip-fig7]
 """
 from __future__ import annotations
 
@@ -21,6 +25,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -34,22 +40,76 @@ from mas import ModularAgent  # noqa: E402
 FIG7_MULTI = ROOT / "configs" / "pass3on1_multi_schedule.yaml"
 
 
-def _train(n: int, path: Path = FIG7_MULTI) -> tuple[float, float, int, float]:
-    """(learner s, env s, env steps, wall s) of the first n trials of the run of config ``path``."""
+def _train(n: int, path: Path = FIG7_MULTI, wrap=None, trials: list | None = None) -> tuple[float, float, int, float]:
+    """(learner s, env s, env steps, wall s) of the first n trials of the run of config ``path``; the team plays
+    ``wrap(env)`` if given, and each trial's (outcome, steps, frames) is appended to ``trials`` if given."""
     config = load_config(path)
     env = make_env(config.game)
     team = TabularTeam(env, config.algo.learners, config.seed)
+    played = env if wrap is None else wrap(env)
     learner = env_s = 0.0
     steps = 0
     start = time.perf_counter()
     for k in range(n):
-        stats = team.play_episode(env, episode_seed(config.seed, k), options={"trial": k})
+        stats = team.play_episode(played, episode_seed(config.seed, k), options={"trial": k})
         learner += stats.learner_s
         env_s += stats.env_s
         steps += stats.steps
+        if trials is not None:
+            trials.append((stats.outcome, stats.steps, stats.frames))
     wall = time.perf_counter() - start
     env.close()
     return learner, env_s, steps, wall
+
+
+class _Recording:
+    """The env, its reset and step outputs (and the agents left after each) kept in ``log``.
+
+    ``agents`` is copied onto the wrapper: the play loop reads it every step, and a look-up through
+    ``__getattr__`` there would count against the learner."""
+
+    def __init__(self, env, log: list):
+        self.env, self.log, self.agents = env, log, env.agents
+
+    def __getattr__(self, name):
+        return getattr(self.env, name)
+
+    def reset(self, seed=None, options=None):
+        out = self.env.reset(seed=seed, options=options)
+        self.agents = self.env.agents
+        self.log.append((out, list(self.agents)))
+        return out
+
+    def step(self, actions):
+        out = self.env.step(actions)
+        self.agents = self.env.agents
+        self.log.append((out, list(self.agents)))
+        return out
+
+
+class _Replay:
+    """Plays a ``_Recording``'s log back in order (the actions are ignored: the caller must make the same
+    ones); with ``sweep_bytes``, adds 1 to every element of an array that large after each reset and step."""
+
+    def __init__(self, env, log: list, sweep_bytes: int = 0):
+        self.env, self.log, self.next, self.agents = env, log, 0, []
+        self.sweep = np.zeros(sweep_bytes // 8) if sweep_bytes else None
+
+    def __getattr__(self, name):
+        return getattr(self.env, name)
+
+    def _play(self):
+        out, self.agents = self.log[self.next]
+        self.next += 1
+        if self.sweep is not None:
+            self.sweep += 1.0
+        return out
+
+    def reset(self, seed=None, options=None):
+        return self._play()
+
+    def step(self, actions):
+        return self._play()
 
 
 def _breakdown(n: int, path: Path = FIG7_MULTI) -> tuple[dict[str, float], dict[str, int]]:
@@ -106,9 +166,10 @@ def _breakdown(n: int, path: Path = FIG7_MULTI) -> tuple[dict[str, float], dict[
     return spent, calls
 
 
-def learner_fraction(trials: int | None, path: Path = FIG7_MULTI) -> None:
+def learner_fraction(trials: int | None, path: Path = FIG7_MULTI, sweep_mb: float = 8.0) -> None:
     n = trials or load_config(path).trials
-    learner, env_s, steps, wall = _train(n, path)
+    log, played = [], []
+    learner, env_s, steps, wall = _train(n, path, lambda env: _Recording(env, log), played)
     print(f"learner vs env, {n} trials of {path.stem} (one process):")
     print(f"  env time per trial      {1e3 * env_s / n:8.2f} ms   ({steps / n:.1f} env steps per trial)")
     print(f"  learner time per trial  {1e3 * learner / n:8.2f} ms")
@@ -125,6 +186,14 @@ def learner_fraction(trials: int | None, path: Path = FIG7_MULTI) -> None:
                        ("loop", "the per-step loop")):
         print(f"    {label:64s} {parts[key] / total:6.1%}   ~{parts[key] / total * learner / env_s:6.2%} of env   "
               f"{1e6 * parts[key] / max(calls[key], 1):6.2f} us x {calls[key] / n:5.1f} per trial")
+    print("  the same decisions on the run's recorded env outputs (learner time against the live run's env time):")
+    for label, sweep in (("replayed, nothing between the learner's calls", 0),
+                         (f"replayed, a sweep over {sweep_mb:g} MB after each env step", int(sweep_mb * 2 ** 20))):
+        replayed = []
+        again = _train(n, path, lambda env: _Replay(env, log, sweep), replayed)[0]
+        if replayed != played:
+            raise RuntimeError("the replayed run made other decisions than the recorded one")
+        print(f"    {label:64s} {1e3 * again / n:5.2f} ms per trial   ~{again / env_s:6.2%} of env")
 
 
 def fig7_wall(workers: int) -> None:
@@ -145,10 +214,12 @@ def main() -> None:
     parser.add_argument("--config", type=Path, default=FIG7_MULTI, help="the learner's run (default: Fig. 7 "
                         "multi-module with schedule)")
     parser.add_argument("--trials", type=int, help="trials of the learner-fraction run (default: the config's)")
+    parser.add_argument("--sweep-mb", type=float, default=8.0, help="memory swept after each replayed env step "
+                        "(8 MB)")
     parser.add_argument("--workers", type=int, default=2, help="processes for the Fig. 7 wall time (2)")
     parser.add_argument("--skip-fig7", action="store_true", help="only the learner fraction")
     args = parser.parse_args()
-    learner_fraction(args.trials, args.config)
+    learner_fraction(args.trials, args.config, args.sweep_mb)
     if not args.skip_fig7:
         fig7_wall(args.workers)
 
