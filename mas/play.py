@@ -121,39 +121,56 @@ def _module(ctx, k):
 
 
 @njit(cache=True)
-def _on_step(ctx, mods, obs, reward, tau, ended, done):
-    """One env step (the module docstring's ``step``) on the packed arrays, with the modules ``mods``."""
-    hold_i, hold_f, params = i8_1(ctx, HOLD_I), f8_1(ctx, HOLD_F), i8_1(ctx, HOLD_PARAMS)
-    s2 = _advance(i8_2(ctx, META), f8_1(ctx, EDGES), params[0], params[1], hold_i, hold_f, obs, reward, tau, ended)
-    if s2 < 0:
-        return KEEP
+def _hold(ctx, obs, reward, tau, ended):
+    """The first half of an env step (the module docstring's ``step``): advance the hold; s2, or -1 while held."""
+    params = i8_1(ctx, HOLD_PARAMS)
+    return _advance(i8_2(ctx, META), f8_1(ctx, EDGES), params[0], params[1], i8_1(ctx, HOLD_I), f8_1(ctx, HOLD_F),
+                    obs, reward, tau, ended)
+
+
+@njit(cache=True)
+def _on_decision(ctx, mods, s2, ended, done):
+    """The second half, when the hold ended in s2: steps 1-3 with the modules ``mods``."""
     ints, act = i8_1(ctx, INTS), not ended
     ints[S2], ints[DONE], ints[ACT] = s2, done, act
     return _decide(mods, f8_2(ctx, WT), f8_2(ctx, WLL), b1_2(ctx, WKNOWN), i8_1(ctx, WPOS), i8_1(ctx, ALLOWED),
-                   f8_1(ctx, CONSTS), ints, f8_1(ctx, FLOATS), f8_2(ctx, ROWS), hold_i, hold_f, f8_1(ctx, EXPLORE),
-                   u8_1(ctx, RNG), s2, done, act)
+                   f8_1(ctx, CONSTS), ints, f8_1(ctx, FLOATS), f8_2(ctx, ROWS), i8_1(ctx, HOLD_I), f8_1(ctx, HOLD_F),
+                   f8_1(ctx, EXPLORE), u8_1(ctx, RNG), s2, done, act)
 
 
-# One kernel per number of modules (numba's tuples have a fixed length); more modules play in Python.
+# One kernel per number of modules (numba's tuples have a fixed length); more modules play in Python. The
+# modules' views are made only when the hold ended: most steps only hold, and each view reads the packed
+# array, cold after the env's step.
 @njit(cache=True)
 def _step1(ctx, obs, reward, tau, ended, done):
-    return _on_step(ctx, (_module(ctx, 0),), obs, reward, tau, ended, done)
+    s2 = _hold(ctx, obs, reward, tau, ended)
+    if s2 < 0:
+        return KEEP
+    return _on_decision(ctx, (_module(ctx, 0),), s2, ended, done)
 
 
 @njit(cache=True)
 def _step2(ctx, obs, reward, tau, ended, done):
-    return _on_step(ctx, (_module(ctx, 0), _module(ctx, 1)), obs, reward, tau, ended, done)
+    s2 = _hold(ctx, obs, reward, tau, ended)
+    if s2 < 0:
+        return KEEP
+    return _on_decision(ctx, (_module(ctx, 0), _module(ctx, 1)), s2, ended, done)
 
 
 @njit(cache=True)
 def _step3(ctx, obs, reward, tau, ended, done):
-    return _on_step(ctx, (_module(ctx, 0), _module(ctx, 1), _module(ctx, 2)), obs, reward, tau, ended, done)
+    s2 = _hold(ctx, obs, reward, tau, ended)
+    if s2 < 0:
+        return KEEP
+    return _on_decision(ctx, (_module(ctx, 0), _module(ctx, 1), _module(ctx, 2)), s2, ended, done)
 
 
 @njit(cache=True)
 def _step4(ctx, obs, reward, tau, ended, done):
-    return _on_step(ctx, (_module(ctx, 0), _module(ctx, 1), _module(ctx, 2), _module(ctx, 3)), obs, reward, tau,
-                    ended, done)
+    s2 = _hold(ctx, obs, reward, tau, ended)
+    if s2 < 0:
+        return KEEP
+    return _on_decision(ctx, (_module(ctx, 0), _module(ctx, 1), _module(ctx, 2), _module(ctx, 3)), s2, ended, done)
 
 
 _STEPS = (_step1, _step2, _step3, _step4)
