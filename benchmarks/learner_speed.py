@@ -10,9 +10,10 @@
    selection, the next action: ``mas.play``), what Python finishes of them, the episode's start and
    end, its per-learner records, the between-episode replan and the rest: the team's per-step loop.
 2. Where the rest of the learner time comes from: the first run's env outputs, recorded, are played back
-   to a fresh team, which makes the same decisions (checked trial by trial), so it does the same work,
-   but with nothing between its calls, its caches stay warm; and again with a sweep over ``--sweep-mb``
-   of memory (default 8) after each env step, standing in for what the env's step evicts.
+   to a fresh team, which makes the same decisions (checked: every step is given the recorded actions),
+   so it does the same work, but with nothing between its calls its caches stay warm; and again with a
+   sweep over ``--sweep-mb`` of memory (default 8) after each env step, standing in for what the env's
+   step evicts.
 3. The wall time of the four Fig. 7 runs (one seed each) on ``--workers`` processes (default 2),
    as ``mas reproduce fig7 --seeds 1`` runs them (TensorBoard off). Target: <= 2 minutes on 2 cores.
 
@@ -40,9 +41,9 @@ from mas import ModularAgent  # noqa: E402
 FIG7_MULTI = ROOT / "configs" / "pass3on1_multi_schedule.yaml"
 
 
-def _train(n: int, path: Path = FIG7_MULTI, wrap=None, trials: list | None = None) -> tuple[float, float, int, float]:
-    """(learner s, env s, env steps, wall s) of the first n trials of the run of config ``path``; the team plays
-    ``wrap(env)`` if given, and each trial's (outcome, steps, frames) is appended to ``trials`` if given."""
+def _train(n: int, path: Path = FIG7_MULTI, wrap=None) -> tuple[float, float, int, float]:
+    """(learner s, env s, env steps, wall s) of the first n trials of the run of config ``path`` (played on
+    ``wrap(env)`` if given)."""
     config = load_config(path)
     env = make_env(config.game)
     team = TabularTeam(env, config.algo.learners, config.seed)
@@ -55,15 +56,14 @@ def _train(n: int, path: Path = FIG7_MULTI, wrap=None, trials: list | None = Non
         learner += stats.learner_s
         env_s += stats.env_s
         steps += stats.steps
-        if trials is not None:
-            trials.append((stats.outcome, stats.steps, stats.frames))
     wall = time.perf_counter() - start
     env.close()
     return learner, env_s, steps, wall
 
 
 class _Recording:
-    """The env, its reset and step outputs (and the agents left after each) kept in ``log``.
+    """The env, with the actions of each step, its reset and step outputs and the agents left after each
+    kept in ``log``.
 
     ``agents`` is copied onto the wrapper: the play loop reads it every step, and a look-up through
     ``__getattr__`` there would count against the learner."""
@@ -77,19 +77,20 @@ class _Recording:
     def reset(self, seed=None, options=None):
         out = self.env.reset(seed=seed, options=options)
         self.agents = self.env.agents
-        self.log.append((out, list(self.agents)))
+        self.log.append((None, out, list(self.agents)))
         return out
 
     def step(self, actions):
         out = self.env.step(actions)
         self.agents = self.env.agents
-        self.log.append((out, list(self.agents)))
+        self.log.append((dict(actions), out, list(self.agents)))
         return out
 
 
 class _Replay:
-    """Plays a ``_Recording``'s log back in order (the actions are ignored: the caller must make the same
-    ones); with ``sweep_bytes``, adds 1 to every element of an array that large after each reset and step."""
+    """Plays a ``_Recording``'s log back in order, and raises if a step is given other actions than were
+    recorded (then the team decides otherwise and the outputs are not its own); with ``sweep_bytes``, adds 1
+    to every element of an array that large after each reset and step."""
 
     def __init__(self, env, log: list, sweep_bytes: int = 0):
         self.env, self.log, self.next, self.agents = env, log, 0, []
@@ -98,18 +99,20 @@ class _Replay:
     def __getattr__(self, name):
         return getattr(self.env, name)
 
-    def _play(self):
-        out, self.agents = self.log[self.next]
+    def _play(self, actions):
+        recorded, out, self.agents = self.log[self.next]
+        if recorded != actions:
+            raise RuntimeError(f"replayed step {self.next}: the team acted {actions}, the recorded run {recorded}")
         self.next += 1
         if self.sweep is not None:
             self.sweep += 1.0
         return out
 
     def reset(self, seed=None, options=None):
-        return self._play()
+        return self._play(None)
 
     def step(self, actions):
-        return self._play()
+        return self._play(actions)
 
 
 def _breakdown(n: int, path: Path = FIG7_MULTI) -> tuple[dict[str, float], dict[str, int]]:
@@ -168,8 +171,8 @@ def _breakdown(n: int, path: Path = FIG7_MULTI) -> tuple[dict[str, float], dict[
 
 def learner_fraction(trials: int | None, path: Path = FIG7_MULTI, sweep_mb: float = 8.0) -> None:
     n = trials or load_config(path).trials
-    log, played = [], []
-    learner, env_s, steps, wall = _train(n, path, lambda env: _Recording(env, log), played)
+    log = []
+    learner, env_s, steps, wall = _train(n, path, lambda env: _Recording(env, log))
     print(f"learner vs env, {n} trials of {path.stem} (one process):")
     print(f"  env time per trial      {1e3 * env_s / n:8.2f} ms   ({steps / n:.1f} env steps per trial)")
     print(f"  learner time per trial  {1e3 * learner / n:8.2f} ms")
@@ -189,10 +192,7 @@ def learner_fraction(trials: int | None, path: Path = FIG7_MULTI, sweep_mb: floa
     print("  the same decisions on the run's recorded env outputs (learner time against the live run's env time):")
     for label, sweep in (("replayed, nothing between the learner's calls", 0),
                          (f"replayed, a sweep over {sweep_mb:g} MB after each env step", int(sweep_mb * 2 ** 20))):
-        replayed = []
-        again = _train(n, path, lambda env: _Replay(env, log, sweep), replayed)[0]
-        if replayed != played:
-            raise RuntimeError("the replayed run made other decisions than the recorded one")
+        again = _train(n, path, lambda env: _Replay(env, log, sweep))[0]
         print(f"    {label:64s} {1e3 * again / n:5.2f} ms per trial   ~{again / env_s:6.2%} of env")
 
 
