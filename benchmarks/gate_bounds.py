@@ -22,8 +22,9 @@ episode. Also:
   through the env's ``scene`` reset option with the seeded reset's shot-noise stream): tells whether
   the oracle's successes are structure a gate could see, or chaos.
 * ``--collect NPZ`` / ``--analyze NPZ``: every two-decision sequence (then dribble-shoot) of each
-  episode, and the best gate *tables over the binarized 9 values* on them (fit and held-out), plus
-  held-out kNN on the raw 9 values and on the modules' 39 continuous input features.
+  episode, and the best gate *tables over the binarized 9 values* on them (fit and held-out), and over
+  the first 5 alone (the gate without the receivers' values, 32 states: what the estimators can add),
+  plus held-out kNN on the raw 9 values and on the modules' 39 continuous input features.
 * ``--mismatch``: the gate's reconstructed V_receive vs the receive module on the receiver's own view.
 * ``--diagnostics``: per-decision discrimination of the values (pass reception by the intended
   receiver vs the V_pass bit; dribble-shoot scoring vs the V_shoot bit), from random play and from
@@ -320,8 +321,9 @@ def _state(V, th):
     return (b << np.arange(V.shape[-1])).sum(-1)
 
 
-def table_bounds(path, th, folds=2, seed=0):
-    """Best gate tables over the binarized values for the collected two-decision trees.
+def table_bounds(path, th, folds=2, seed=0, n_values=9):
+    """Best gate tables over the binarized values for the collected two-decision trees (the first
+    ``n_values`` of the nine: 5 is the gate without the receivers' values, 32 states, Fig. 15).
 
     one-step: a table pi0(s0) at the first decision, then always dribble-shoot;
     two-step: tables pi0(s0), pi1(s1) for the first two decisions (coordinate ascent), then shoot.
@@ -331,8 +333,8 @@ def table_bounds(path, th, folds=2, seed=0):
     d = np.load(path)
     S, V0, V1 = d["success"].astype(float), d["V0"], d["V1"]
     N = len(S)
-    s0 = _state(V0, th)
-    s1 = _state(V1, th)                    # [N, 5]
+    s0 = _state(V0[..., :n_values], th[:n_values])
+    s1 = _state(V1[..., :n_values], th[:n_values])   # [N, 5]
     rng = np.random.default_rng(seed)
     fold = rng.integers(folds, size=N)
 
@@ -380,6 +382,8 @@ def table_bounds(path, th, folds=2, seed=0):
     out["bits table, 1 decision (held-out)"] = sum(h1) / N
     out["bits table, 2 decisions (held-out)"] = sum(h2) / N
     out["distinct s0 states"] = int(len(np.unique(s0)))
+    if n_values < 9:
+        return out
     # Raw values (no binarization): k-nearest-neighbour choice in the standardized 9-value space at
     # decision 0, fit on the other folds: one behaviour then shoot, or an open-loop pair then shoot.
     Z = (V0 - V0.mean(0)) / (V0.std(0) + 1e-9)
@@ -637,8 +641,8 @@ def main(argv=None) -> None:
         print(f"collected {args.trials} episodes -> {args.collect}")
     if args.analyze:
         thr = [TH["pass"]] * 4 + [TH["shot"]] + [TH["recv"]] * 4
-        for name, th in (("configured thresholds", thr),):
-            r = table_bounds(args.analyze, th)
+        for name, n_values in (("configured thresholds", 9), ("without the receivers' values (32 states)", 5)):
+            r = table_bounds(args.analyze, thr, n_values=n_values)
             print(name)
             for key, val in r.items():
                 print(f"  {key:45s} {val:.3f}" if isinstance(val, float) else f"  {key:45s} {val}")

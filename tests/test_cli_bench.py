@@ -45,3 +45,32 @@ def test_learner_speed_replay_refuses_other_decisions():
     log[k] = ({name: action + 1 for name, action in log[k][0].items()},) + log[k][1:]
     with pytest.raises(RuntimeError, match=f"replayed step {k}:"):
         learner_speed._train(3, wrap=lambda env: learner_speed._Replay(env, log))
+
+
+def test_gate_bounds_tables_see_what_only_the_receiver_values_tell(tmp_path):
+    """``gate_bounds.table_bounds``: when receiver 1's value alone tells whether to pass to it or to shoot,
+    the best 512-state table scores every episode and the 32-state one (without the receivers' values,
+    Fig. 15) only the larger half."""
+    import sys
+    from pathlib import Path
+
+    import numpy as np
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    import gate_bounds
+
+    n, shoot = 400, gate_bounds.SHOOT
+    told = np.arange(n) % 4 == 0                       # a quarter of the episodes: pass to receiver 1
+    V0 = np.zeros((n, 9))
+    V0[told, 5] = 0.5                                   # receiver 1's value bit set exactly then
+    success = np.zeros((n, 5, 5), dtype=np.int8)
+    success[told, 0, :] = 1
+    success[~told, shoot, :] = 1
+    path = tmp_path / "trees.npz"
+    np.savez(path, success=success, V0=V0, V1=np.full((n, 5, 9), np.nan))
+    th = [0.7] * 4 + [0.2] + [0.1] * 4
+    full = gate_bounds.table_bounds(path, th)
+    without = gate_bounds.table_bounds(path, th, n_values=5)
+    assert full["bits table, 1 decision (fit)"] == 1.0
+    assert full["bits table, 1 decision (held-out)"] == 1.0
+    assert without["bits table, 1 decision (fit)"] == 0.75
+    assert without["distinct s0 states"] == 1 and full["distinct s0 states"] == 2
