@@ -5,7 +5,10 @@
 # Run: mas train configs/offense5on4.yaml      Figures: mas reproduce fig13 --out DIR
 experiment: gate
 seed: 0
-trials: 1500
+trials: 5000            # at least the issue's 1500: the 512-state gate needs ~5000 to learn what its
+                        # state allows (greedy 10.8 % at 1500, 15.1 % at 5000, seeds 0-2; the best
+                        # table over its states, mas bench gate_bounds --analyze: 16.5 %); Fig. 15's
+                        # gate runs as long, so the two compare at convergence
 
 game:
   name: offense5on4

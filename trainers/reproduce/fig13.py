@@ -8,7 +8,7 @@ random (``epsilon 1``), as ``mas eval`` does. Writes into ``DIR``:
 
 ``results.json``::
 
-    {"figure": "fig13", "window": 100, "trials": 1500,
+    {"figure": "fig13", "window": 100, "trials": 5000,
      "configs": {"estimators": {"config": ..., "seeds": [0, 1, 2],
                                 "success_rate" / "failure_rate" / "draw_rate": [[per trial] per seed],
                                 "passes": [[per trial] per seed],
