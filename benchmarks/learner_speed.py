@@ -13,7 +13,7 @@
    to a fresh team, which makes the same decisions (checked: every step is given the recorded actions),
    so it does the same work, but with nothing between its calls its caches stay warm; and again with a
    sweep over ``--sweep-mb`` of memory (default 8) after each env step, standing in for what the env's
-   step evicts.
+   step evicts; then both replays again with the timers of 1., part by part beside the live run.
 3. The wall time of the four Fig. 7 runs (one seed each) on ``--workers`` processes (default 2),
    as ``mas reproduce fig7 --seeds 1`` runs them (TensorBoard off). Target: <= 2 minutes on 2 cores.
 
@@ -115,7 +115,7 @@ class _Replay:
         return self._play(actions)
 
 
-def _breakdown(n: int, path: Path = FIG7_MULTI) -> tuple[dict[str, float], dict[str, int]]:
+def _breakdown(n: int, path: Path = FIG7_MULTI, wrap=None) -> tuple[dict[str, float], dict[str, int]]:
     """Seconds per part of the learner time, from a second run with timers around the learner's calls
     (held / decided: the compiled env steps that kept the action, and those that also decided, i.e. model
     update, planning, module selection and the next action; resolve: what Python finishes of one (module
@@ -160,13 +160,19 @@ def _breakdown(n: int, path: Path = FIG7_MULTI) -> tuple[dict[str, float], dict[
     timed(Play, "summary", "records")
     timed(ModularAgent, "replan", "replan")
     try:
-        learner, _, steps, _ = _train(n, path)
+        learner, _, steps, _ = _train(n, path, wrap)
     finally:
         for owner, attr, fn in restore:
             setattr(owner, attr, fn)
     spent["loop"] = learner - sum(spent.values())
     calls["loop"] = steps
     return spent, calls
+
+
+PARTS = (("decided", "step that decided (+ model update, planning, selection, action)"),
+         ("held", "step that held (discretise, hold)"), ("resolve", "resolve (assignment, growth: Python)"),
+         ("replan", "replan between episodes"), ("open/close", "episode open / close"),
+         ("records", "the episode's per-learner record"), ("loop", "the per-step loop"))
 
 
 def learner_fraction(trials: int | None, path: Path = FIG7_MULTI, sweep_mb: float = 8.0) -> None:
@@ -182,11 +188,7 @@ def learner_fraction(trials: int | None, path: Path = FIG7_MULTI, sweep_mb: floa
     total = sum(parts.values())
     print("  where the learner time goes (a second run with timers around each call; shares of its learner time,")
     print("  and per call, timer included; the loop per env step):")
-    for key, label in (("decided", "step that decided (+ model update, planning, selection, action)"),
-                       ("held", "step that held (discretise, hold)"),
-                       ("resolve", "resolve (assignment, growth: Python)"), ("replan", "replan between episodes"),
-                       ("open/close", "episode open / close"), ("records", "the episode's per-learner record"),
-                       ("loop", "the per-step loop")):
+    for key, label in PARTS:
         print(f"    {label:64s} {parts[key] / total:6.1%}   ~{parts[key] / total * learner / env_s:6.2%} of env   "
               f"{1e6 * parts[key] / max(calls[key], 1):6.2f} us x {calls[key] / n:5.1f} per trial")
     print("  the same decisions on the run's recorded env outputs (learner time against the live run's env time):")
@@ -194,6 +196,11 @@ def learner_fraction(trials: int | None, path: Path = FIG7_MULTI, sweep_mb: floa
                          (f"replayed, a sweep over {sweep_mb:g} MB after each env step", int(sweep_mb * 2 ** 20))):
         again = _train(n, path, lambda env: _Replay(env, log, sweep))[0]
         print(f"    {label:64s} {1e3 * again / n:5.2f} ms per trial   ~{again / env_s:6.2%} of env")
+    warm = _breakdown(n, path, lambda env: _Replay(env, log))[0]
+    swept = _breakdown(n, path, lambda env: _Replay(env, log, int(sweep_mb * 2 ** 20)))[0]
+    print("  per part, us per trial (timers included): live / replayed warm / replayed with the sweep")
+    for key, label in PARTS:
+        print(f"    {label:64s} {1e6 * parts[key] / n:6.1f} / {1e6 * warm[key] / n:6.1f} / {1e6 * swept[key] / n:6.1f}")
 
 
 def fig7_wall(workers: int) -> None:
