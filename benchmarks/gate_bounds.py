@@ -24,7 +24,8 @@ episode. Also:
 * ``--collect NPZ`` / ``--analyze NPZ``: every two-decision sequence (then dribble-shoot) of each
   episode, and the best gate *tables over the binarized 9 values* on them (fit and held-out), and over
   the first 5 alone (the gate without the receivers' values, 32 states: what the estimators can add),
-  plus held-out kNN on the raw 9 values and on the modules' 39 continuous input features.
+  plus held-out kNN on the raw 9 values and on the modules' 39 continuous input features (the analysis
+  of saved trees is ``_gate_tables.py``).
 * ``--mismatch``: the gate's reconstructed V_receive vs the receive module on the receiver's own view.
 * ``--diagnostics``: per-decision discrimination of the values (pass reception by the intended
   receiver vs the V_pass bit; dribble-shoot scoring vs the V_shoot bit), from random play and from
@@ -53,12 +54,14 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))   # _gate_tables, also when run through mas bench
 
 from trainers.config import load_config  # noqa: E402
 from trainers.evaluate import eval_episode_seed  # noqa: E402
 from trainers.games import make_env  # noqa: E402
 from trainers.tabular import episode_seed  # noqa: E402
 from trainers.experiments import gate as G  # noqa: E402
+from _gate_tables import auc, knn_bounds, table_bounds  # noqa: E402
 
 SHOOT = G.SHOOT
 
@@ -316,103 +319,6 @@ def collect_tree(env, team, trials, seed, path):
     return path
 
 
-def _state(V, th):
-    b = (np.nan_to_num(V, nan=-1.0) >= np.asarray(th)).astype(np.int64)
-    return (b << np.arange(V.shape[-1])).sum(-1)
-
-
-def table_bounds(path, th, folds=2, seed=0, n_values=9):
-    """Best gate tables over the binarized values for the collected two-decision trees (the first
-    ``n_values`` of the nine: 5 is the gate without the receivers' values, 32 states, Fig. 15).
-
-    one-step: a table pi0(s0) at the first decision, then always dribble-shoot;
-    two-step: tables pi0(s0), pi1(s1) for the first two decisions (coordinate ascent), then shoot.
-    'fit' = chosen and scored on the same episodes (optimistic); 'held-out' = chosen on the other
-    folds, scored on this one (honest estimate of what such a table achieves). 'full state' = the
-    per-episode best sequence (the oracle with the episode's own noise)."""
-    d = np.load(path)
-    S, V0, V1 = d["success"].astype(float), d["V0"], d["V1"]
-    N = len(S)
-    s0 = _state(V0[..., :n_values], th[:n_values])
-    s1 = _state(V1[..., :n_values], th[:n_values])   # [N, 5]
-    rng = np.random.default_rng(seed)
-    fold = rng.integers(folds, size=N)
-
-    def fit1(idx):
-        pi = np.full(512, SHOOT)
-        for s in np.unique(s0[idx]):
-            m = idx[s0[idx] == s]
-            pi[s] = int(np.argmax(S[m, :, SHOOT].sum(0) + 1e-9 * (np.arange(5) == SHOOT)))
-        return pi
-
-    def score1(pi, idx):
-        return S[idx, pi[s0[idx]], SHOOT].mean()
-
-    def fit2(idx, iters=6):
-        pi0, pi1 = fit1(idx), np.full(512, SHOOT)
-        for _ in range(iters):
-            a0 = pi0[s0[idx]]
-            s1i = s1[idx, a0]
-            for s in np.unique(s1i):           # pi1 given pi0
-                m = idx[s1i == s]
-                am = pi0[s0[m]]
-                pi1[s] = int(np.argmax(S[m, am, :].sum(0) + 1e-9 * (np.arange(5) == SHOOT)))
-            for s in np.unique(s0[idx]):       # pi0 given pi1
-                m = idx[s0[idx] == s]
-                tot = [S[m, a, pi1[s1[m, a]]].sum() for a in range(5)]
-                pi0[s] = int(np.argmax(np.array(tot) + 1e-9 * (np.arange(5) == SHOOT)))
-        return pi0, pi1
-
-    def score2(pis, idx):
-        pi0, pi1 = pis
-        a0 = pi0[s0[idx]]
-        return S[idx, a0, pi1[s1[idx, a0]]].mean()
-
-    allidx = np.arange(N)
-    out = {"episodes": N, "always shoot": S[:, SHOOT, SHOOT].mean(),
-           "full state, 1 decision then shoot": S[:, :, SHOOT].max(1).mean(),
-           "full state, 2 decisions then shoot": S.max((1, 2)).mean(),
-           "bits table, 1 decision (fit)": score1(fit1(allidx), allidx),
-           "bits table, 2 decisions (fit)": score2(fit2(allidx), allidx)}
-    h1, h2 = [], []
-    for f in range(folds):
-        tr, te = allidx[fold != f], allidx[fold == f]
-        h1.append(score1(fit1(tr), te) * len(te))
-        h2.append(score2(fit2(tr), te) * len(te))
-    out["bits table, 1 decision (held-out)"] = sum(h1) / N
-    out["bits table, 2 decisions (held-out)"] = sum(h2) / N
-    out["distinct s0 states"] = int(len(np.unique(s0)))
-    if n_values < 9:
-        return out
-    # Raw values (no binarization): k-nearest-neighbour choice in the standardized 9-value space at
-    # decision 0, fit on the other folds: one behaviour then shoot, or an open-loop pair then shoot.
-    Z = (V0 - V0.mean(0)) / (V0.std(0) + 1e-9)
-    flat = S.reshape(N, 25)
-    for kk in (15, 50):
-        h1 = h2 = 0.0
-        for f in range(folds):
-            tr, te = allidx[fold != f], allidx[fold == f]
-            d2 = ((Z[te, None, :] - Z[None, tr, :]) ** 2).sum(-1)
-            nn = tr[np.argsort(d2, 1)[:, :kk]]          # [te, kk]
-            a1 = S[nn, :, SHOOT].mean(1).argmax(1)
-            h1 += S[te, a1, SHOOT].sum()
-            a2 = flat[nn].mean(1).argmax(1)
-            h2 += flat[te, a2].sum()
-        out[f"raw values kNN k={kk}, 1 decision (held-out)"] = h1 / N
-        out[f"raw values kNN k={kk}, 2 open-loop (held-out)"] = h2 / N
-    # Do the values rank the right behaviour? AUC of each value for "this behaviour, then shoot, scores".
-    out["AUC V_shoot -> shoot scores"] = auc(V0[:, 4], S[:, SHOOT, SHOOT])
-    out["AUC V_receive_i -> pass i then shoot scores"] = auc(V0[:, 5:9].ravel(), S[:, :4, SHOOT].ravel())
-    out["AUC V_pass_i*V_receive_i -> pass i then shoot"] = auc((V0[:, :4] * V0[:, 5:9]).ravel(), S[:, :4, SHOOT].ravel())
-    out["P(pass i then shoot scores), mean over i"] = S[:, :4, SHOOT].mean()
-    b = (V0[:, 5:9] >= th[5]).ravel()
-    out["P(pass i then shoot scores | Vrecv bit=1)"] = S[:, :4, SHOOT].ravel()[b].mean()
-    out["P(pass i then shoot scores | Vrecv bit=0)"] = S[:, :4, SHOOT].ravel()[~b].mean()
-    out["episodes where shoot scores"] = S[:, SHOOT, SHOOT].mean()
-    out["episodes where some pass-then-shoot scores"] = S[:, :4, SHOOT].max(1).mean()
-    return out
-
-
 def view_mismatch(env, team, trials, seed):
     """The gate's V_receive (receive module on the passer's reconstruction of receiver i's view,
     ``Scene.seen_from``) against the same module on receiver i's *own* observation (what the module was
@@ -464,25 +370,6 @@ def start_features(env, team, trials, seed):
     return np.array(F, dtype=float)
 
 
-def knn_bounds(X, S, folds=2, seed=0, ks=(15, 50)):
-    """Held-out kNN choice (standardized X) of one behaviour then shoot, and of an open-loop pair then shoot."""
-    N = len(S)
-    fold = np.random.default_rng(seed).integers(folds, size=N)
-    Z = (X - X.mean(0)) / (X.std(0) + 1e-9)
-    flat = S.reshape(N, 25)
-    out = {}
-    for kk in ks:
-        h1 = h2 = 0.0
-        for f in range(folds):
-            tr, te = np.flatnonzero(fold != f), np.flatnonzero(fold == f)
-            d2 = ((Z[te, None, :] - Z[None, tr, :]) ** 2).sum(-1)
-            nn = tr[np.argsort(d2, 1)[:, :kk]]
-            h1 += S[te, S[nn, :, SHOOT].mean(1).argmax(1), SHOOT].sum()
-            h2 += flat[te, flat[nn].mean(1).argmax(1)].sum()
-        out[f"kNN k={kk}: 1 decision / 2 open-loop (held-out)"] = (h1 / N, h2 / N)
-    return out
-
-
 def jitter_oracle(env, team, trials, seed, depth, cont, samples, sigma):
     """Is the oracle's success structure or chaos? The start scene of each eval episode, read back
     after the reset, replayed through ``reset(options={"scene": ...})`` with every robot and the ball
@@ -531,17 +418,6 @@ def jitter_oracle(env, team, trials, seed, depth, cont, samples, sigma):
             "jittered: E max over sequences": float(np.mean(best)),
             "jittered: always shoot": float(np.mean(base)),
             "P(oracle's sequence scores | jittered)": float(np.mean(keep)) if keep else float("nan")}
-
-
-def auc(scores, labels):
-    s, y = np.asarray(scores, float), np.asarray(labels, int)
-    pos, neg = s[y == 1], s[y == 0]
-    if len(pos) == 0 or len(neg) == 0:
-        return float("nan")
-    # P(score_pos > score_neg) + 0.5 P(=)
-    gt = (pos[:, None] > neg[None, :]).mean()
-    eq = (pos[:, None] == neg[None, :]).mean()
-    return float(gt + 0.5 * eq)
 
 
 def diagnostics(env, team, trials, seed, mode):

@@ -192,12 +192,13 @@ def learner_fraction(trials: int | None, path: Path = FIG7_MULTI, sweep_mb: floa
         print(f"    {label:64s} {parts[key] / total:6.1%}   ~{parts[key] / total * learner / env_s:6.2%} of env   "
               f"{1e6 * parts[key] / max(calls[key], 1):6.2f} us x {calls[key] / n:5.1f} per trial")
     print("  the same decisions on the run's recorded env outputs (learner time against the live run's env time):")
-    for label, sweep in (("replayed, nothing between the learner's calls", 0),
-                         (f"replayed, a sweep over {sweep_mb:g} MB after each env step", int(sweep_mb * 2 ** 20))):
-        again = _train(n, path, lambda env: _Replay(env, log, sweep))[0]
+    sweep = int(sweep_mb * 2 ** 20)
+    for label, swept_bytes in (("replayed, nothing between the learner's calls", 0),
+                               (f"replayed, a sweep over {sweep_mb:g} MB after each env step", sweep)):
+        again = _train(n, path, lambda env: _Replay(env, log, swept_bytes))[0]
         print(f"    {label:64s} {1e3 * again / n:5.2f} ms per trial   ~{again / env_s:6.2%} of env")
     warm = _breakdown(n, path, lambda env: _Replay(env, log))[0]
-    swept = _breakdown(n, path, lambda env: _Replay(env, log, int(sweep_mb * 2 ** 20)))[0]
+    swept = _breakdown(n, path, lambda env: _Replay(env, log, sweep))[0]
     print("  per part, us per trial (timers included): live / replayed warm / replayed with the sweep")
     for key, label in PARTS:
         print(f"    {label:64s} {1e6 * parts[key] / n:6.1f} / {1e6 * warm[key] / n:6.1f} / {1e6 * swept[key] / n:6.1f}")

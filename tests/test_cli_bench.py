@@ -2,15 +2,30 @@
 
 from __future__ import annotations
 
+import importlib
+import sys
+from pathlib import Path
+
+import numpy as np
 import pytest
 
 from trainers.cli import main
+
+BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+
+
+def _benchmark_module(name: str):
+    """A module of benchmarks/ (a script or its helper), imported as the scripts import each other."""
+    if str(BENCHMARKS) not in sys.path:
+        sys.path.insert(0, str(BENCHMARKS))
+    return importlib.import_module(name)
 
 
 def test_bench_lists_and_runs_benchmarks(capsys):
     main(["bench"])
     names = capsys.readouterr().out.split()
     assert "env_speed" in names
+    assert "_gate_tables" not in names                 # a script's helper, not a benchmark
     main(["bench", "env_speed", "--decisions", "30", "--games", "pass3on1"])
     out = capsys.readouterr().out
     assert "frames/s" in out and "pass3on1" in out
@@ -34,11 +49,7 @@ def test_learner_speed_replays_the_same_decisions(capsys):
 
 
 def test_learner_speed_replay_refuses_other_decisions():
-    import sys
-    from pathlib import Path
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
-    import learner_speed
-
+    learner_speed = _benchmark_module("learner_speed")
     log = []
     learner_speed._train(3, wrap=lambda env: learner_speed._Recording(env, log))
     k = next(i for i, (actions, _, _) in enumerate(log) if i > 1 and actions is not None)   # a step, not a reset
@@ -48,17 +59,11 @@ def test_learner_speed_replay_refuses_other_decisions():
 
 
 def test_gate_bounds_tables_see_what_only_the_receiver_values_tell(tmp_path):
-    """``gate_bounds.table_bounds``: when receiver 1's value alone tells whether to pass to it or to shoot,
-    the best 512-state table scores every episode and the 32-state one (without the receivers' values,
-    Fig. 15) only the larger half."""
-    import sys
-    from pathlib import Path
-
-    import numpy as np
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
-    import gate_bounds
-
-    n, shoot = 400, gate_bounds.SHOOT
+    """``table_bounds`` (gate_bounds --analyze): when receiver 1's value alone tells whether to pass to it
+    or to shoot, the best 512-state table scores every episode and the 32-state one (without the
+    receivers' values, Fig. 15) only the larger half."""
+    tables = _benchmark_module("_gate_tables")
+    n, shoot = 400, tables.SHOOT
     told = np.arange(n) % 4 == 0                       # a quarter of the episodes: pass to receiver 1
     V0 = np.zeros((n, 9))
     V0[told, 5] = 0.5                                   # receiver 1's value bit set exactly then
@@ -68,8 +73,8 @@ def test_gate_bounds_tables_see_what_only_the_receiver_values_tell(tmp_path):
     path = tmp_path / "trees.npz"
     np.savez(path, success=success, V0=V0, V1=np.full((n, 5, 9), np.nan))
     th = [0.7] * 4 + [0.2] + [0.1] * 4
-    full = gate_bounds.table_bounds(path, th)
-    without = gate_bounds.table_bounds(path, th, n_values=5)
+    full = tables.table_bounds(path, th)
+    without = tables.table_bounds(path, th, n_values=5)
     assert full["bits table, 1 decision (fit)"] == 1.0
     assert full["bits table, 1 decision (held-out)"] == 1.0
     assert without["bits table, 1 decision (fit)"] == 0.75

@@ -71,7 +71,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     folder = Path(__file__).resolve().parents[1] / "benchmarks"
-    scripts = sorted(p.stem for p in folder.glob("*.py")) if folder.is_dir() else []
+    # (a module named _... is a script's helper, not a benchmark)
+    scripts = sorted(p.stem for p in folder.glob("*.py") if not p.stem.startswith("_")) if folder.is_dir() else []
     if not scripts:
         raise ConfigError(f"bench: no benchmarks/ folder beside the package ({folder}); run from a checkout")
     if args.name is None:
