@@ -1,19 +1,24 @@
 """Learner speed in the Fig. 7 runs: learner time as a fraction of env time, and the Fig. 7 wall time.
 
 1. One run of ``configs/pass3on1_multi_schedule.yaml`` (or ``--config``, e.g. the Table 1 duel's
-   ``configs/duel1v1.yaml``) in this process (``--trials``, default the config's: 750): per trial, the learner time (discretising, action selection, model update,
+   ``configs/duel1v1.yaml``) in this process (``--trials``, default the config's: 750): per trial, the
+   time that is not env time (the learner's: discretising, holding, action selection, model update,
    prioritized-sweeping planning, module selection and assignment, the between-episode replan, the
-   episode's per-learner record) and the env time (``env.reset`` and ``env.step``: physics, sensors),
-   both measured in the same run. Target: learner / env <= 5 %. A second run with timers around
-   the learner's calls splits the learner time into the compiled env steps that only held the action
-   (discretise, hold: ``mas.holding``) and those that also decided (model update, planning, module
-   selection, the next action: ``mas.play``), what Python finishes of them, the episode's start and
-   end, its per-learner records, the between-episode replan and the rest: the team's per-step loop.
-2. Where the rest of the learner time comes from: the first run's env outputs, recorded, are played back
-   to a fresh team, which makes the same decisions (checked: every step is given the recorded actions),
-   so it does the same work, but with nothing between its calls its caches stay warm; and again with a
-   sweep over ``--sweep-mb`` of memory (default 8) after each env step, standing in for what the env's
-   step evicts; then both replays again with the timers of 1., part by part beside the live run.
+   episode's per-learner record, and the team's per-step loop) and the env time (``env.reset`` and
+   ``env.step``: physics, sensors), both measured in the same run.
+   A second run with timers around the learner's calls splits that time into the compiled env steps
+   that only held the action (discretise, hold: ``mas.holding``) and those that also decided (model
+   update, planning, module selection, the next action: ``mas.play``), what Python finishes of them,
+   the episode's start and end, its per-learner records, the between-episode replan and the rest: the
+   team's per-step loop. The issue's learner time, model update + planning + selection, is the steps
+   that decided, what Python finished of them and the replan, against that run's env time (its timers
+   included: an upper bound). Target: <= 5 % of env time.
+2. Where the rest of the learner time comes from: the env outputs of a third run, recorded (not the
+   first: keeping them slows the env), are played back to a fresh team, which makes the same decisions
+   (checked: every step is given the recorded actions), so it does the same work, but with nothing
+   between its calls its caches stay warm; and again with a sweep over ``--sweep-mb`` of memory
+   (default 8) after each env step, standing in for what the env's step evicts; then both replays again
+   with the timers of 1., part by part beside the live run.
 3. The wall time of the four Fig. 7 runs (one seed each) on ``--workers`` processes (default 2),
    as ``mas reproduce fig7 --seeds 1`` runs them (TensorBoard off). Target: <= 2 minutes on 2 cores.
 
@@ -115,13 +120,13 @@ class _Replay:
         return self._play(actions)
 
 
-def _breakdown(n: int, path: Path = FIG7_MULTI, wrap=None) -> tuple[dict[str, float], dict[str, int]]:
+def _breakdown(n: int, path: Path = FIG7_MULTI, wrap=None) -> tuple[dict[str, float], dict[str, int], float]:
     """Seconds per part of the learner time, from a second run with timers around the learner's calls
     (held / decided: the compiled env steps that kept the action, and those that also decided, i.e. model
     update, planning, module selection and the next action; resolve: what Python finishes of one (module
     assignment, table growth); open/close: an episode's start and end; records: its per-learner record;
     replan: the between-episode sweep); the rest is the team's per-step loop. Also the number of calls of
-    each (the loop's: env steps)."""
+    each (the loop's: env steps), and the run's env time."""
     import mas.play
     from mas.play import KEEP, Play
 
@@ -160,13 +165,13 @@ def _breakdown(n: int, path: Path = FIG7_MULTI, wrap=None) -> tuple[dict[str, fl
     timed(Play, "summary", "records")
     timed(ModularAgent, "replan", "replan")
     try:
-        learner, _, steps, _ = _train(n, path, wrap)
+        learner, env_s, steps, _ = _train(n, path, wrap)
     finally:
         for owner, attr, fn in restore:
             setattr(owner, attr, fn)
     spent["loop"] = learner - sum(spent.values())
     calls["loop"] = steps
-    return spent, calls
+    return spent, calls, env_s
 
 
 PARTS = (("decided", "step that decided (+ model update, planning, selection, action)"),
@@ -175,23 +180,33 @@ PARTS = (("decided", "step that decided (+ model update, planning, selection, ac
          ("records", "the episode's per-learner record"), ("loop", "the per-step loop"))
 
 
+# The issue's learner time: model update + planning + selection (the steps that decided, what Python finished
+# of them, the replan); the held steps, open/close, records and the loop are the rest of the non-env time.
+LEARNING = ("decided", "resolve", "replan")
+
+
 def learner_fraction(trials: int | None, path: Path = FIG7_MULTI, sweep_mb: float = 8.0) -> None:
     n = trials or load_config(path).trials
-    log = []
-    learner, env_s, steps, wall = _train(n, path, lambda env: _Recording(env, log))
+    learner, env_s, steps, wall = _train(n, path)
     print(f"learner vs env, {n} trials of {path.stem} (one process):")
     print(f"  env time per trial      {1e3 * env_s / n:8.2f} ms   ({steps / n:.1f} env steps per trial)")
-    print(f"  learner time per trial  {1e3 * learner / n:8.2f} ms")
-    print(f"  learner / env           {learner / env_s:8.2%}   (target <= 5 %)")
+    print(f"  learner time per trial  {1e3 * learner / n:8.2f} ms   (all but env.reset and env.step)")
+    print(f"  learner / env           {learner / env_s:8.2%}")
     print(f"  wall                    {wall:8.1f} s")
-    parts, calls = _breakdown(n, path)
-    total = sum(parts.values())
-    print("  where the learner time goes (a second run with timers around each call; shares of its learner time,")
-    print("  and per call, timer included; the loop per env step):")
+    parts, calls, parts_env = _breakdown(n, path)
+    learning = sum(parts[key] for key in LEARNING)
+    print("  a second run with timers around each call:")
+    print(f"    model update + planning + selection / env  {learning / parts_env:8.2%}   (target <= 5 %: the steps "
+          "that decided, resolve, replan; timers included)")
+    print(f"    all but env time / env                     {sum(parts.values()) / parts_env:8.2%}")
+    print("  where the learner time goes (that run: its share of env time, and per call, timer included; the loop "
+          "per env step):")
     for key, label in PARTS:
-        print(f"    {label:64s} {parts[key] / total:6.1%}   ~{parts[key] / total * learner / env_s:6.2%} of env   "
+        print(f"    {label:64s} {parts[key] / parts_env:6.2%} of env   "
               f"{1e6 * parts[key] / max(calls[key], 1):6.2f} us x {calls[key] / n:5.1f} per trial")
-    print("  the same decisions on the run's recorded env outputs (learner time against the live run's env time):")
+    log = []
+    _train(n, path, lambda env: _Recording(env, log))
+    print("  the same decisions on a third run's recorded env outputs (learner time against the first run's env time):")
     sweep = int(sweep_mb * 2 ** 20)
     for label, swept_bytes in (("replayed, nothing between the learner's calls", 0),
                                (f"replayed, a sweep over {sweep_mb:g} MB after each env step", sweep)):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+import re
 import sys
 from pathlib import Path
 
@@ -44,6 +45,10 @@ def test_learner_speed_replays_the_same_decisions(capsys):
     main(["bench", "learner_speed", "--trials", "12", "--skip-fig7", "--sweep-mb", "1"])
     out = capsys.readouterr().out
     assert "learner / env" in out
+    # the learner time is part of the timed run's non-env time, not all of it
+    learning = float(re.search(r"model update \+ planning \+ selection / env +([0-9.]+)%", out).group(1))
+    rest = float(re.search(r"all but env time / env +([0-9.]+)%", out).group(1))
+    assert 0 < learning < rest
     assert "replayed, nothing between the learner's calls" in out
     assert "replayed, a sweep over 1 MB after each env step" in out
 
