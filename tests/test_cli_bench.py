@@ -84,3 +84,16 @@ def test_gate_bounds_tables_see_what_only_the_receiver_values_tell(tmp_path):
     assert full["bits table, 1 decision (held-out)"] == 1.0
     assert without["bits table, 1 decision (fit)"] == 0.75
     assert without["distinct s0 states"] == 1 and full["distinct s0 states"] == 2
+
+
+def test_side_bounds_block_rates_and_run(capsys):
+    """Success shares per block, the last block shorter; and a tiny run through ``mas bench``."""
+    side_bounds = _benchmark_module("side_bounds")
+    outs = ["success", "failure", "success", "draw", "success"]
+    assert side_bounds.block_rates(outs, 2) == [0.5, 0.5, 1.0]
+    assert side_bounds.block_rates(outs, 5) == [0.6]
+    main(["bench", "side_bounds", "--trials", "5", "--seeds", "1", "--block", "3", "--workers", "1"])
+    out = capsys.readouterr().out
+    for label in ("right", "left", "both"):
+        assert f"  {label} " in out
+    assert "1-3" in out and "4-5" in out
