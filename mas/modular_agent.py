@@ -25,6 +25,16 @@ existing module has learned at least ``min_experience`` transitions: early in le
 predict badly, and the paper (§2.5) shows that assigning modules then yields inconsistent selection.
 A monolithic agent is ``max_modules=1``.
 
+Learning by episode (``learn_by="episode"``; hard selection).  The gate's choice at a step rests on the
+last few transitions, and the first ones of an episode are often predicted alike by every module, so the
+previous episode's module acts, and learns, until the evidence turns: a module then learns some of the
+other situation's transitions and drifts towards predicting both.  With ``"episode"``, once there are
+several modules and no newly assigned one is locked in, the transitions a module would learn are held
+until ``end_episode``, which gives them all to the module whose model (as it was during the episode)
+predicts the held sequence best: the gate's hard choice over the whole episode, in hindsight.  Selection,
+acting and module assignment go on step by step as before; with one module, or while a new one is
+locked in, it learns step by step.  Episodes then play on tables frozen since the last one ended.
+
 ``restrict`` limits which modules the gate may pick (Table 1: a player fixed to LM0, LM1 or both);
 ``learning = False`` keeps selection running but freezes the tables (evaluation);
 ``assign_modules = False`` keeps learning but leaves module assignment to someone else: a rollout
@@ -86,9 +96,14 @@ class ModularAgent:
                  selection: str = "hard", temperature: float = 1.0, spawn_threshold: float = 0.1,
                  patience: int = 10, min_experience: float = 100.0, min_visits: float = 2.0,
                  spawn_lock: int | None = None, soft_min_weight: float = 0.01, patience_window: int | None = None,
-                 **module_kwargs):
+                 learn_by: str = "step", **module_kwargs):
         if selection not in ("hard", "soft"):
             raise ValueError(f"selection must be 'hard' or 'soft', got {selection!r}")
+        if learn_by not in ("step", "episode"):
+            raise ValueError(f"learn_by must be 'step' or 'episode', got {learn_by!r}")
+        if learn_by == "episode" and selection != "hard":
+            raise ValueError("learn_by='episode' needs hard selection (soft selection trains every module)")
+        self.learn_by = learn_by
         if max_modules < 1 or patience < 1 or not temperature > 0 or not 0 < spawn_threshold < 1:
             raise ValueError("need max_modules >= 1, patience >= 1, temperature > 0, 0 < spawn_threshold < 1")
         self.n_states, self.n_actions = int(n_states), int(n_actions)
@@ -106,7 +121,7 @@ class ModularAgent:
                             patience=self.patience, patience_window=self.patience_window,
                             min_experience=self.min_experience,
                             min_visits=self.min_visits, spawn_lock=self.spawn_lock,
-                            soft_min_weight=self.soft_min_weight, **self.module_kwargs)
+                            soft_min_weight=self.soft_min_weight, learn_by=learn_by, **self.module_kwargs)
         self._log_threshold = math.log(self.spawn_threshold)
         self._min_known = (int(window) + 1) // 2
         self.modules: list[LearningModule] = [self._new_module()]
@@ -120,6 +135,7 @@ class ModularAgent:
         self.last_prediction_error = math.nan     # 1 - P(s'|s,a) under the module that acted
         self.resp = [1.0]
         self._pending: list[Transition] = []
+        self._held: list[Transition] = []         # learn_by="episode": this episode's, until end_episode
         self.compiled = True                      # hard selection's observe as one compiled call
         self._all_ids: dict[int, np.ndarray] = {}
         first = self.modules[0]
@@ -135,6 +151,17 @@ class ModularAgent:
         return LearningModule(self.n_states, self.n_actions, **self.module_kwargs)
 
     # ------------------------------------------------------------- queries
+    @property
+    def fast_step(self) -> bool:
+        """Whether the next transition is observed in one compiled call: hard selection, learning by step
+        (or by episode while there is one module: the same)."""
+        return self.compiled and self.selection == "hard" and (self.learn_by == "step" or len(self.modules) == 1)
+
+    @property
+    def _fast_sequence(self) -> bool:
+        """Whether a sequence of transitions runs in compiled calls (which go on past a module assignment)."""
+        return self.compiled and self.selection == "hard" and self.learn_by == "step"
+
     @property
     def n_modules(self) -> int:
         return len(self.modules)
@@ -189,7 +216,7 @@ class ModularAgent:
             s2 = check_index(s2, self.n_states, "s2")
         if not tau > 0:
             raise ValueError(f"tau must be > 0, got {tau}")
-        if self.compiled and self.selection == "hard":
+        if self.fast_step:
             return self._observe_compiled(s, a, r, s2, tau, done)
         t = Transition(s, a, r, s2, tau, done)
         entries = [score_transition(m, t, self.min_visits) for m in self.modules]
@@ -256,7 +283,7 @@ class ModularAgent:
         compiled calls (a learner replaying an episode).  ``transitions``: rows (s, a, r, s2, tau, done),
         s2 None (or -1) for a terminal one; all are checked before any is learned."""
         rows = self._checked_rows(transitions)
-        if not (self.compiled and self.selection == "hard"):
+        if not self._fast_sequence:
             for s, a, r, s2, tau, done in rows.tolist():
                 self.observe(int(s), int(a), r, int(s2), tau, bool(done))
             return
@@ -268,11 +295,12 @@ class ModularAgent:
         hard selection runs them in compiled calls (a distributed master replaying a batch of trials).
         ``episodes``: one sequence of rows per episode (``observe_many``'s); all are checked first."""
         episodes = [self._checked_rows(rows) for rows in episodes]
-        if not (self.compiled and self.selection == "hard"):
+        if not self._fast_sequence:
             for rows in episodes:
                 self.new_episode(clear_window=clear_window)
                 self.observe_many(rows)
                 if self.learning:
+                    self.end_episode()
                     self.replan(episode_backups)
             return
         if not episodes:
@@ -367,6 +395,9 @@ class ModularAgent:
         self._train(t)
 
     def _train(self, t: Transition) -> None:
+        if self.learn_by == "episode" and len(self.modules) > 1 and self.lock == 0:
+            self._held.append(t)
+            return
         if self.selection == "hard" or self.lock > 0:
             self.modules[self.selected].observe(t)
             return
@@ -398,6 +429,20 @@ class ModularAgent:
         self.lock = 0
         self._select()
 
+    def end_episode(self) -> int | None:
+        """``learn_by="episode"``: the transitions held this episode go to the module, among those the gate
+        may pick, whose model predicts them best (the highest summed log-likelihood; ties to the lower
+        index), which learns them in order. Returns that module, None if none were held."""
+        if not self._held:
+            return None
+        held, self._held = self._held, []
+        candidates = self._candidates()
+        fits = [self.modules[k].model.log_likelihood(held) for k in candidates]
+        best = candidates[int(np.argmax(fits))]
+        for t in held:
+            self.modules[best].observe(t)
+        return best
+
     def replan(self, max_backups: int | None = None) -> int:
         """Sweep every module's queue (to convergence by default, e.g. between episodes)."""
         return sum(m.replan(max_backups=max_backups) for m in self.modules)
@@ -421,7 +466,8 @@ class ModularAgent:
         return {"kind": self.KIND, "n_states": self.n_states, "n_actions": self.n_actions,
                 "config": dict(self._config), "modules": [m.export() for m in self.modules],
                 "window": self._window.export(), "state": state,
-                "pending": [[t[0], t[1], t[2], t[3], t[4], int(t[5])] for t in self._pending]}
+                "pending": [[t[0], t[1], t[2], t[3], t[4], int(t[5])] for t in self._pending],
+                "held": [[t[0], t[1], t[2], t[3], t[4], int(t[5])] for t in self._held]}
 
     @classmethod
     def from_snapshot(cls, snapshot: dict) -> "ModularAgent":
@@ -436,6 +482,8 @@ class ModularAgent:
             "unexplained", range(agent.steps - agent.streak, agent.steps))]
         agent._pending = [Transition(int(s), int(a), float(r), int(s2), float(tau), bool(d))
                           for s, a, r, s2, tau, d in snap["pending"]]
+        agent._held = [Transition(int(s), int(a), float(r), int(s2), float(tau), bool(d))
+                       for s, a, r, s2, tau, d in snap.get("held", [])]   # (absent before learn_by)
         if not len(agent._window.scores()) == len(agent.modules) == len(agent.resp):
             raise ValueError(f"{cls.KIND} snapshot: window, modules and responsibilities disagree in size")
         if len(agent.modules) > agent.max_modules:

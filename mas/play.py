@@ -19,8 +19,8 @@ It returns ``KEEP`` while the action is held, else the next action (-1 after the
 code below ``KEEP`` where Python must finish the step, which ``resolve(code)`` does: ``RESOLVE`` (module
 assignment, entry-table growth, a sweep that needs a bigger heap or a rebuilt queue) or ``FULL`` (the
 log is full: it grows). ``close`` writes the agent's counters back. Between ``open`` and ``close`` only
-``step``/``resolve`` may touch the agent. Soft selection (``compiled = False``, or more modules than
-``_STEPS`` has kernels for) runs the same protocol on ``Holder.advance`` and
+``step``/``resolve`` may touch the agent. Soft selection, learning by episode (``ModularAgent.fast_step``
+false), or more modules than ``_STEPS`` has kernels for run the same protocol on ``Holder.advance`` and
 ``ModularAgent.observe_act``; tests check both against observe + act, bit for bit.
 """
 from __future__ import annotations
@@ -323,7 +323,7 @@ class Play:
         action (held from ``state``)."""
         if not 0 <= state < self.agent.n_states:
             raise ValueError(f"state {state} out of range [0, {self.agent.n_states})")
-        self.compiled = self.agent.compiled and self.agent.selection == "hard"
+        self.compiled = self.agent.fast_step
         self.step = self._step_python
         if self.compiled:
             self._load(fresh=True)
@@ -426,7 +426,7 @@ class Play:
             ints[HEADER:HEADER + K] = n_ents
             ints[HEADER + M:HEADER + 2 * M] = 0
         self.floats[:K] = [m.model.total for m in modules]
-        if K > len(_STEPS):
+        if K > len(_STEPS) or not agent.fast_step:   # (learning by episode: from the second module on)
             self.compiled, self.step = False, self._step_python
             return
         self._pack()

@@ -63,6 +63,10 @@ def test_bad_key_or_value_names_the_key(override, message):
 def test_learner_settings_that_contradict_each_other_are_named():
     message = error_of(CONFIGS / "pass3on1_multi_schedule.yaml", ["algo.learners.passer_0.patience_window=3"])
     assert message.startswith("algo.learners.passer_0: Value error, patience_window (3) must be >= patience (25)")
+    message = error_of(CONFIGS / "pass3on1_multi_schedule.yaml", ["algo.learners.passer_0.selection=soft"])
+    assert message.startswith("algo.learners.passer_0: Value error, learn_by 'episode' needs selection 'hard'")
+    message = error_of(CONFIGS / "pass3on1_multi_schedule.yaml", ["algo.learners.passer_0.learn_by=trial"])
+    assert message.startswith("algo.learners.passer_0.learn_by: Input should be 'step' or 'episode'")
 
 
 def test_unknown_key_in_the_file_is_named(tmp_path):

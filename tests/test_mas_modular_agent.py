@@ -245,7 +245,7 @@ def test_window_fit_uses_known_entries_only():
 def _state(agent):
     """Everything observe touches, bit for bit (tables, window, gate state)."""
     out = [agent.selected, agent.lock, agent.streak, agent.steps, list(agent.spawn_steps), list(agent.resp),
-           [tuple(t) for t in agent._pending], agent.n_modules, repr(agent.last_prediction_error),
+           [tuple(t) for t in agent._pending], [tuple(t) for t in agent._held], agent.n_modules, repr(agent.last_prediction_error),
            list(agent._unexplained)]
     w = agent._window
     out += [w.transitions, w.scores(), w.export()["known"]]
@@ -407,3 +407,90 @@ def test_bad_transitions_raise_and_change_nothing():
     assert _state(agent) == before
     agent.observe(0, 0, 0.0, None, 1.0, True)           # a terminal transition needs no s2
     assert _state(agent)[3] == before[3] + 1
+
+
+# ------------------------------------------------------------------ learning by episode
+def _modules_state(agent):
+    return [(m.experience, m.model._stats.tobytes(), m.planner._F.tobytes()) for m in agent.modules]
+
+
+@pytest.mark.parametrize("learn_by", ["step", "episode"])
+def test_learning_by_episode_gives_the_episode_to_the_module_that_predicts_it(learn_by):
+    """An episode of the right regime that starts with the left module selected: by step, the left
+    module learns the transitions before the gate turns; by episode, nothing is learned until the
+    episode ends, and then the right module learns all of it."""
+    rng = np.random.default_rng(4)
+    agent = two_module_agent(rng, learn_by=learn_by)        # module 0: LEFT, module 1: RIGHT
+    agent.end_episode()
+    feed(agent, LEFT, 30, rng)
+    agent.end_episode()
+    assert agent.selected == 0
+    before = [m.experience for m in agent.modules]
+    episode = RIGHT.transitions(40, rng)
+    for t in episode:
+        agent.observe(*t)
+    assert agent.selected == 1                               # the gate turned within the episode
+    during = [m.experience for m in agent.modules]
+    learned = agent.end_episode()
+    after = [m.experience for m in agent.modules]
+    if learn_by == "step":
+        assert learned is None and during == after
+        assert after[0] > before[0] and sum(after) - sum(before) == 40     # the left module learned some
+    else:
+        assert during == before                              # held until the episode ended
+        assert learned == 1 and after == [before[0], before[1] + 40]
+
+
+def test_learning_by_episode_with_one_module_learns_by_step():
+    """With one module there is no choice to make in hindsight: the same tables as learning by step."""
+    agents = [make_agent(max_modules=1, learn_by=learn_by) for learn_by in ("step", "episode")]
+    data = LEFT.transitions(600, np.random.default_rng(5))
+    for agent in agents:
+        for t in data:
+            agent.observe(*t)
+        assert agent.end_episode() is None
+    assert _modules_state(agents[0]) == _modules_state(agents[1])
+
+
+def test_learning_by_episode_picks_among_the_allowed_modules_only():
+    rng = np.random.default_rng(6)
+    agent = two_module_agent(rng, learn_by="episode")
+    agent.end_episode()
+    agent.restrict([0])
+    feed(agent, RIGHT, 20, rng)
+    assert agent.end_episode() == 0                          # not the right module, which the gate may not pick
+
+
+def test_learning_by_episode_needs_hard_selection_and_a_known_mode():
+    with pytest.raises(ValueError, match="learn_by='episode' needs hard selection"):
+        make_agent(learn_by="episode", selection="soft")
+    with pytest.raises(ValueError, match="learn_by must be 'step' or 'episode', got 'trial'"):
+        make_agent(learn_by="trial")
+
+
+def test_held_transitions_survive_a_snapshot():
+    rng = np.random.default_rng(8)
+    agent = two_module_agent(rng, learn_by="episode")
+    agent.end_episode()
+    feed(agent, RIGHT, 25, rng)
+    copy = ModularAgent.from_snapshot(agent.export())
+    assert copy.learn_by == "episode" and len(copy._held) == len(agent._held) == 25
+    assert agent.end_episode() == copy.end_episode() == 1
+    assert _modules_state(agent) == _modules_state(copy)
+
+
+def test_replay_learns_by_episode_as_the_play_loop_does():
+    """replay (a distributed master) against new_episode, observe each transition, end_episode, replan."""
+    rng = np.random.default_rng(10)
+    data = LEFT.transitions(1500, rng) + RIGHT.transitions(1500, rng) + LEFT.transitions(300, rng)
+    episodes = [data[k:k + 30] for k in range(0, len(data), 30)]
+    batch, loop = make_agent(learn_by="episode"), make_agent(learn_by="episode")
+    batch.replay(episodes, episode_backups=50)
+    for episode in episodes:
+        loop.new_episode()
+        for t in episode:
+            loop.observe(*t)
+        loop.end_episode()
+        loop.replan(50)
+    assert batch.n_modules == loop.n_modules == 2
+    assert _modules_state(batch) == _modules_state(loop) and batch._held == loop._held == []

@@ -94,18 +94,20 @@ def fast_episode(play, rng_state, obs, step):
         assert action >= 0
 
 
-def make_agents(selection):
+def make_agents(selection, learn_by="step"):
     kw = dict(max_modules=3, min_experience=150, window=8, patience=6, spawn_lock=40, min_visits=0,
-              spawn_threshold=0.2, gamma=0.8, selection=selection)
+              spawn_threshold=0.2, gamma=0.8, selection=selection, learn_by=learn_by)
     return ModularAgent(S, A, **kw), ModularAgent(S, A, **kw)
 
 
-@pytest.mark.parametrize("selection, compiled, kernels", [("hard", True, 4), ("hard", True, 1), ("hard", False, 4),
-                                                     ("soft", True, 4)])
-def test_play_equals_observe_then_act(selection, compiled, kernels, monkeypatch):
-    """(kernels 1: past one module the Play goes on in Python, from the step that assigned the second.)"""
+@pytest.mark.parametrize("selection, compiled, kernels, learn_by", [
+    ("hard", True, 4, "step"), ("hard", True, 1, "step"), ("hard", False, 4, "step"), ("soft", True, 4, "step"),
+    ("hard", True, 4, "episode")])
+def test_play_equals_observe_then_act(selection, compiled, kernels, learn_by, monkeypatch):
+    """(kernels 1, or learning by episode: past one module the Play goes on in Python, from the step that
+    assigned the second.)"""
     monkeypatch.setattr(mas.play, "_STEPS", mas.play._STEPS[:kernels])
-    fast, slow = make_agents(selection)
+    fast, slow = make_agents(selection, learn_by)
     fast.compiled = compiled
     disc = discretizer()
     play = Play(fast, Holder(disc, A, HOLD), exploration(0.3, 0.05, 300.0), np.zeros(6, dtype=np.uint64),
@@ -156,11 +158,12 @@ def test_play_equals_observe_then_act(selection, compiled, kernels, monkeypatch)
         assert play.holder.acted == np.bincount(want, minlength=A).tolist()
         for agent in (fast, slow):
             if agent.learning:
+                agent.end_episode()
                 agent.replan(50)
     assert fast.n_modules >= 2 and fast.spawn_steps
     if selection == "hard" and compiled:
         assert resolved > 10                                     # Python finished assignment and growth steps
-        assert play.compiled == (fast.n_modules <= kernels)
+        assert play.compiled == (fast.n_modules <= kernels and learn_by == "step")
 
 
 def test_compiled_error_mean_is_numpys_mean_bit_for_bit():

@@ -81,6 +81,11 @@ class LearnerConfig(StrictModel):
     hold: int = Field(1, ge=1, description="Keep an action for up to this many env steps while the "
                       "abstract state stays the same (Asada's remedy for the state-action deviation "
                       "problem); the transition is observed when the state changes or the hold ends.")
+    learn_by: Literal["step", "episode"] = Field("step", description="Which module learns a transition: "
+                                                 "'step', the one the gate selected then (the paper's); "
+                                                 "'episode', with several modules, the one whose model best "
+                                                 "predicts the whole episode, at its end (hard selection; "
+                                                 "see mas.modular_agent).")
     clear_window_each_episode: bool = Field(False, description="Forget the gate window at each episode "
                                             "start (judge each episode afresh).")
 
@@ -88,6 +93,9 @@ class LearnerConfig(StrictModel):
     def _window_holds_patience(self):
         if self.patience_window is not None and self.patience_window < self.patience:
             raise ValueError(f"patience_window ({self.patience_window}) must be >= patience ({self.patience})")
+        if self.learn_by == "episode" and self.selection != "hard":
+            raise ValueError("learn_by 'episode' needs selection 'hard' (soft selection trains every module "
+                             "by its responsibility): set learn_by: step")
         return self
 
     def agent_kwargs(self) -> dict[str, Any]:
@@ -95,6 +103,7 @@ class LearnerConfig(StrictModel):
                     temperature=self.temperature, spawn_threshold=self.spawn_threshold, patience=self.patience,
                     patience_window=self.patience_window,
                     min_experience=self.min_experience, min_visits=self.min_visits, spawn_lock=self.spawn_lock,
+                    learn_by=self.learn_by,
                     gamma=self.gamma,
                     prior=self.prior, q_init=self.q_init, n_backups=self.n_backups)
 
@@ -247,6 +256,7 @@ class TabularTeam:
                 self._rng_sync()
         for name, agent in self.agents.items():
             if agent.learning:
+                agent.end_episode()   # (learn_by="episode": the held transitions to the best-predicting module)
                 agent.replan(self.configs[name].episode_backups)  # propagate the outcome between episodes
         self.last_transitions = {name: play.transitions() for name, play in plays} if self.record else None
         per_agent = {name: play.summary() for name, play in plays}
