@@ -11,7 +11,8 @@
    update, planning, module selection, the next action: ``mas.play``), what Python finishes of them,
    the episode's start and end, its per-learner records, the between-episode replan and the rest: the
    team's per-step loop. The issue's learner time, model update + planning + selection, is the steps
-   that decided, what Python finished of them and the replan, against that run's env time (its timers
+   that decided, what Python finished of them, the held transitions learned at the episode's end
+   (learning by episode) and the replan, against that run's env time (its timers
    included: an upper bound). Target: <= 5 % of env time.
 2. Where the rest of the learner time comes from: the env outputs of a third run, recorded (not the
    first: keeping them slows the env), are played back to a fresh team, which makes the same decisions
@@ -125,13 +126,14 @@ def _breakdown(n: int, path: Path = FIG7_MULTI, wrap=None) -> tuple[dict[str, fl
     (held / decided: the compiled env steps that kept the action, and those that also decided, i.e. model
     update, planning, module selection and the next action; resolve: what Python finishes of one (module
     assignment, table growth); open/close: an episode's start and end; records: its per-learner record;
-    replan: the between-episode sweep); the rest is the team's per-step loop. Also the number of calls of
+    episode: the held transitions learned at the episode's end, learning by episode; replan: the
+    between-episode sweep); the rest is the team's per-step loop. Also the number of calls of
     each (the loop's: env steps), and the run's env time."""
     import mas.play
     from mas.play import KEEP, Play
 
     clock = time.perf_counter
-    spent = dict.fromkeys(("held", "decided", "resolve", "open/close", "records", "replan"), 0.0)
+    spent = dict.fromkeys(("held", "decided", "resolve", "open/close", "records", "episode", "replan"), 0.0)
     calls = dict.fromkeys(spent, 0)
     restore = []
 
@@ -163,6 +165,7 @@ def _breakdown(n: int, path: Path = FIG7_MULTI, wrap=None) -> tuple[dict[str, fl
     timed(Play, "open", "open/close")
     timed(Play, "close", "open/close", count=False)
     timed(Play, "summary", "records")
+    timed(ModularAgent, "end_episode", "episode")
     timed(ModularAgent, "replan", "replan")
     try:
         learner, env_s, steps, _ = _train(n, path, wrap)
@@ -176,13 +179,15 @@ def _breakdown(n: int, path: Path = FIG7_MULTI, wrap=None) -> tuple[dict[str, fl
 
 PARTS = (("decided", "step that decided (+ model update, planning, selection, action)"),
          ("held", "step that held (discretise, hold)"), ("resolve", "resolve (assignment, growth: Python)"),
+         ("episode", "the episode's held transitions learned (learning by episode)"),
          ("replan", "replan between episodes"), ("open/close", "episode open / close"),
          ("records", "the episode's per-learner record"), ("loop", "the per-step loop"))
 
 
 # The issue's learner time: model update + planning + selection (the steps that decided, what Python finished
-# of them, the replan); the held steps, open/close, records and the loop are the rest of the non-env time.
-LEARNING = ("decided", "resolve", "replan")
+# of them, the held transitions learned at the episode's end, the replan); the held steps, open/close,
+# records and the loop are the rest of the non-env time.
+LEARNING = ("decided", "resolve", "episode", "replan")
 
 
 def learner_fraction(trials: int | None, path: Path = FIG7_MULTI, sweep_mb: float = 8.0) -> None:
@@ -197,7 +202,7 @@ def learner_fraction(trials: int | None, path: Path = FIG7_MULTI, sweep_mb: floa
     learning = sum(parts[key] for key in LEARNING)
     print("  a second run with timers around each call:")
     print(f"    model update + planning + selection / env  {learning / parts_env:8.2%}   (target <= 5 %: the steps "
-          "that decided, resolve, replan; timers included)")
+          "that decided, resolve, end_episode, replan; timers included)")
     print(f"    all but env time / env                     {sum(parts.values()) / parts_env:8.2%}")
     print("  where the learner time goes (that run: its share of env time, and per call, timer included; the loop "
           "per env step):")

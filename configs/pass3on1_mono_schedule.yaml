@@ -32,6 +32,12 @@
 #   3000, 20 seeds).
 # - at most 2 modules: with 4 (and window 20), a third module was assigned at the onset of
 #   stage 3.
+# - learn_by episode: the gate picks the acting module step by step, but with two modules a trial's
+#   transitions are learned when it ends, by the module whose model predicts the whole trial best
+#   (mas.modular_agent; with one module, and while a new one is locked in, learning is step by step,
+#   so the monolithic runs and stage 1 are the same either way). By step (the paper's), the module
+#   kept from the previous trial learned a trial's first transitions before the gate turned to the
+#   other side's module, and drifted towards predicting both sides.
 experiment: mono_schedule
 seed: 0
 trials: 750
@@ -60,6 +66,7 @@ algo:
       epsilon_min: 0.02
       epsilon_halflife: 3000
       hold: 30
+      learn_by: episode         # (see above)
       # §2.4: the ball's centroid on the normal image (u: 4 bins + not seen; v: 3 bins), the angle
       # between the ball and the interceptor (5), the angles between the ball and the receivers
       # (4 each), all from the omni camera: 6*3*5*4*4 = 1440 states.

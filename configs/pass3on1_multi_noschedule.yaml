@@ -32,11 +32,18 @@
 #   3000, 20 seeds).
 # - at most 2 modules: with 4 (and window 20), a third module was assigned at the onset of
 #   stage 3.
+# - learn_by episode: the gate picks the acting module step by step, but with two modules a trial's
+#   transitions are learned when it ends, by the module whose model predicts the whole trial best
+#   (mas.modular_agent; with one module, and while a new one is locked in, learning is step by step,
+#   so the monolithic runs and stage 1 are the same either way). By step (the paper's), the module
+#   kept from the previous trial learned a trial's first transitions before the gate turned to the
+#   other side's module, and drifted towards predicting both sides.
 # - selection hard (the schema default, the paper's: the best-predicting module acts and learns).
 #   Without the schedule a second module is assigned in 10 of 20 seeds (at trials 151-291, once
 #   the first has learned 4000 transitions of both sides), and it never becomes one side's module
 #   but in 1 seed: the first module learns both sides (the interceptor's bearing is in the state).
-#   Stage 3, seeds 0-19: 46.2 %, the lowest of the four curves (mas reproduce fig7 --seeds 20).
+#   Stage 3, seeds 0-19: 48.2 %, the lowest of the four curves, just below mono + schedule's
+#   48.5 % (by step 46.2 %; mas reproduce fig7 --seeds 20).
 experiment: multi_noschedule
 seed: 0
 trials: 750
@@ -64,6 +71,7 @@ algo:
       epsilon_min: 0.02
       epsilon_halflife: 3000
       hold: 30
+      learn_by: episode         # (see above)
       # §2.4: the ball's centroid on the normal image (u: 4 bins + not seen; v: 3 bins), the angle
       # between the ball and the interceptor (5), the angles between the ball and the receivers
       # (4 each), all from the omni camera: 6*3*5*4*4 = 1440 states.

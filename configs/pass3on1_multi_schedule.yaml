@@ -32,18 +32,26 @@
 #   3000, 20 seeds).
 # - at most 2 modules: with 4 (and window 20), a third module was assigned at the onset of
 #   stage 3.
-# - selection hard (the schema default, the paper's: the best-predicting module acts and learns).
-#   Seeds 0-19, stage 3: 52.3 % (standard error 1.9) against mono + schedule's 48.5 % (3.2). The
-#   most-selected module of a stage-3 trial is the other side's in 18.7 % of trials, which succeed
-#   19.2 % of the time against 60.5 % on the side's own module. The gate keeps the previous trial's
-#   module into the next: the first three transitions of a trial are predicted alike by both
-#   modules (the own one better in 40-63 % of them, seeds 0-3), so 38-57 % of stage-3 trials start
-#   on the other side's module; they succeed 41 % of the time against 58 % (means over the 8
-#   side-seed pairs). Soft selection (MOSAIC: act on the responsibility-mixed Q, train every
-#   module by its responsibility; --set algo.learners.passer_0.selection=soft) plays the own
-#   module in 88.7 % of stage-3 trials and scores 56.3 % (2.3). Clearing the window at each episode
-#   start, or a window of 3 or 10, did not help (with spawn_lock 1500: 49.3, 51.3, 42.4 against
-#   50.3 %).
+# - learn_by episode: the gate picks the acting module step by step, but with two modules a trial's
+#   transitions are learned when it ends, by the module whose model predicts the whole trial best
+#   (mas.modular_agent; with one module, and while a new one is locked in, learning is step by step,
+#   so the monolithic runs and stage 1 are the same either way). By step (the paper's), the module
+#   kept from the previous trial learned a trial's first transitions before the gate turned to the
+#   other side's module, and drifted towards predicting both sides.
+# - selection hard (the schema default, the paper's: the best-predicting module acts).
+#   Seeds 0-19, stage 3: 59.1 % (standard error 1.6) against mono + schedule's 48.5 % (3.2); by
+#   step 52.3 % (1.9). The most-selected module of a stage-3 trial is the other side's in 6.0 % of
+#   trials (by step 18.7 %); those succeed 15.6 % of the time against 62.0 % on the side's own
+#   module. By step the gate kept the previous trial's module into the next: the first three
+#   transitions of a trial are predicted alike by both modules (the own one better in 40-63 % of
+#   them, seeds 0-3), so 38-57 % of stage-3 trials started on the other side's module; they
+#   succeeded 41 % of the time against 58 % (means over the 8 side-seed pairs). Soft selection
+#   (MOSAIC: act on the responsibility-mixed Q, train every module by its responsibility; --set
+#   algo.learners.passer_0.selection=soft --set algo.learners.passer_0.learn_by=step) plays the
+#   own module in 88.7 % of stage-3 trials and scores 56.3 % (2.3). By step, clearing the window
+#   at each episode start, or a window of 3 or 10, did not help (with spawn_lock 1500: 49.3, 51.3,
+#   42.4 against 50.3 %); by episode, clearing it gave 61.3 against 58.6 % over seeds 0-7, within
+#   the noise.
 experiment: multi_schedule
 seed: 0
 trials: 750
@@ -72,6 +80,7 @@ algo:
       epsilon_min: 0.02
       epsilon_halflife: 3000
       hold: 30
+      learn_by: episode         # (see above)
       # §2.4: the ball's centroid on the normal image (u: 4 bins + not seen; v: 3 bins), the angle
       # between the ball and the interceptor (5), the angles between the ball and the receivers
       # (4 each), all from the omni camera: 6*3*5*4*4 = 1440 states.

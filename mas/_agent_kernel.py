@@ -14,7 +14,9 @@ the reference and the general path (soft selection); tests check that both agree
 Arguments: ``mods`` is a tuple with one tuple per module, ``LearningModule.arrays()`` (the layout of
 ``mas._sweep``); ``n_ents`` their entry counts (updated in place); the window is
 ``mas.selection.ReliabilityWindow``'s ring buffers; ``consts`` = (min_visits, log(spawn_threshold),
-min_known, gamma, theta, n_backups, prior / (S + 1), prior, min_experience).
+min_known, gamma, theta, n_backups, prior / (S + 1), prior, min_experience, 1 if learning by episode else 0).
+Learning by episode, a transition the selected module would learn with several modules and no lock is not
+learned but handed back as ``HELD`` (``ModularAgent._train``); ``replay_seq`` is not used then.
 """
 from __future__ import annotations
 
@@ -25,7 +27,7 @@ from numba import njit
 from mas import _rng
 from mas._sweep import _count, _drain, _find, greedy, nth_best, update
 
-TRAINED, NOT_TRAINED, PYTHON = 0, 1, 2
+TRAINED, NOT_TRAINED, PYTHON, HELD = 0, 1, 2, 3   # HELD: learning by episode, the caller holds it
 DONE, ROW, SWEEP = 0, 1, 2   # replay_seq: finished; a row, or a module's sweep, needs Python
 
 
@@ -93,6 +95,8 @@ def _step(mods, n_ents, wt, wll, wknown, wpos, allowed, s, a, r, s2, x, tau, don
                 known += 1
         if known >= max(1, min_known) and total / known < log_threshold:
             return selected, lock, ll_prev, PYTHON, selected, 0
+    if consts[9] != 0.0 and K > 1 and lock == 0:
+        return selected, lock, ll_prev, HELD, selected, 0
     F, I, heap, ent, cnt, heads, stats = mods[selected]
     sa = s * stats.shape[2] + a
     if n_ents[selected] == cnt.shape[0] and _find(ent, heads, sa, x) < 0:

@@ -26,6 +26,8 @@ import.
 
 from __future__ import annotations
 
+import math
+
 from numba import njit
 
 
@@ -289,6 +291,37 @@ def learn(F, I, heap, ent, cnt, heads, stats, gamma, theta, limit, n_ent, s, a, 
     Returns (the new entry count, ``update``'s return value)."""
     n_ent = _count(ent, cnt, heads, stats, n_ent, s, a, x, r, tau, w)
     return n_ent, update(F, I, heap, ent, cnt, heads, stats, gamma, theta, s * stats.shape[2] + a, limit)
+
+
+@njit(f"UniTuple(int64, 4)({_ARGS}, float64, float64, int64, int64, float64[:, ::1], int64)", cache=True)
+def learn_rows(F, I, heap, ent, cnt, heads, stats, gamma, theta, limit, n_ent, T, i):
+    """``learn`` (weight 1) of rows ``T[i:]`` = (s, a, r, x, tau) in order; the entry table has room for
+    all of them. Returns (the new entry count, the next row, the backups of the rows done, the last row's
+    ``update`` result if < 0, which ``Planner._finish`` must see before the next row, else 0)."""
+    A = stats.shape[2]
+    done = 0
+    while i < T.shape[0]:
+        s, a, x = int(T[i, 0]), int(T[i, 1]), int(T[i, 3])
+        n_ent = _count(ent, cnt, heads, stats, n_ent, s, a, x, T[i, 2], T[i, 4], 1.0)
+        r = update(F, I, heap, ent, cnt, heads, stats, gamma, theta, s * A + a, limit)
+        i += 1
+        if r < 0:
+            return n_ent, i, done, r
+        done += r
+    return n_ent, i, done, 0
+
+
+@njit(f"float64({_MODEL}, float64, float64, float64[:, ::1])", cache=True)
+def log_likelihood_rows(ent, cnt, heads, stats, prior_each, prior, T):
+    """Sum of log P(x|s,a) over rows (s, a, r, x, tau), in order (``ForwardModel.log_likelihood``)."""
+    total = 0.0
+    A = stats.shape[2]
+    for i in range(T.shape[0]):
+        s, a = int(T[i, 0]), int(T[i, 1])
+        e = _find(ent, heads, s * A + a, int(T[i, 3]))
+        c = 0.0 if e < 0 else cnt[e]
+        total += math.log((c + prior_each) / (stats[0, s, a] + prior))
+    return total
 
 
 @njit(f"UniTuple(float64, 2)({_MODEL}, float64, float64, int64, int64, int64)", cache=True)

@@ -157,6 +157,12 @@ class ForwardModel:
         """Sum of log P(s'|s,a) over (s, a, r, s2, tau, done) tuples or ``Transition``s."""
         return sum(self.log_prob(t[0], t[1], t[3], t[5]) for t in transitions)
 
+    def log_likelihood_rows(self, T: np.ndarray) -> float:
+        """``log_likelihood`` of checked rows (s, a, r, x, tau), x the outcome index (the terminal for a done
+        transition), in one compiled call."""
+        return _sweep.log_likelihood_rows(self._ent, self._cnt, self._heads, self._stats, self._prior_each,
+                                          self.prior, T)
+
     def distribution(self, s: int, a: int) -> np.ndarray:
         """Dense posterior-mean vector over the S + 1 outcomes (index S = terminal)."""
         p = np.full(self.n_states + 1, self._prior_each)

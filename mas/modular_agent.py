@@ -53,7 +53,7 @@ import math
 
 import numpy as np
 
-from mas._agent_kernel import DONE, PYTHON, ROW, TRAINED, first_bad_row, observe_one, replay_seq
+from mas._agent_kernel import DONE, HELD, PYTHON, ROW, TRAINED, first_bad_row, observe_one, replay_seq
 from mas._agent_kernel import exploration_rate as compiled_rate
 from mas._rng import ArrayRNG
 from mas._snapshot import check_index, expect
@@ -141,7 +141,8 @@ class ModularAgent:
         first = self.modules[0]
         gamma, theta, n_backups, prior = first.params()
         self._consts = np.array([self.min_visits, self._log_threshold, self._min_known, gamma, theta, n_backups,
-                                 first.model._prior_each, prior, self.min_experience])
+                                 first.model._prior_each, prior, self.min_experience,
+                                 1.0 if learn_by == "episode" else 0.0])
         self._n_ents = np.zeros(self.max_modules, dtype=np.int64)   # scratch of the compiled step
         self._totals = np.zeros(self.max_modules)
         self._backups = np.zeros(self.max_modules, dtype=np.int64)
@@ -153,9 +154,8 @@ class ModularAgent:
     # ------------------------------------------------------------- queries
     @property
     def fast_step(self) -> bool:
-        """Whether the next transition is observed in one compiled call: hard selection, learning by step
-        (or by episode while there is one module: the same)."""
-        return self.compiled and self.selection == "hard" and (self.learn_by == "step" or len(self.modules) == 1)
+        """Whether each transition is observed in one compiled call (hard selection)."""
+        return self.compiled and self.selection == "hard"
 
     @property
     def _fast_sequence(self) -> bool:
@@ -269,6 +269,8 @@ class ModularAgent:
             module.planner._finish(result, module.planner.n_backups)
         elif code == PYTHON:
             self._learn(Transition(s, a, r, s2, tau, done))   # may assign a new module and select it
+        elif code == HELD:
+            self._held.append(Transition(s, a, r, s2, tau, done))
         self.steps += 1
         return self.selected
 
@@ -437,10 +439,17 @@ class ModularAgent:
             return None
         held, self._held = self._held, []
         candidates = self._candidates()
-        fits = [self.modules[k].model.log_likelihood(held) for k in candidates]
+        if not self.compiled:                 # the reference: one transition at a time
+            fits = [self.modules[k].model.log_likelihood(held) for k in candidates]
+            best = candidates[int(np.argmax(fits))]
+            for t in held:
+                self.modules[best].observe(t)
+            return best
+        terminal = self.n_states
+        T = np.array([(t[0], t[1], t[2], terminal if t[5] else t[3], t[4]) for t in held], dtype=np.float64)
+        fits = [self.modules[k].model.log_likelihood_rows(T) for k in candidates]
         best = candidates[int(np.argmax(fits))]
-        for t in held:
-            self.modules[best].observe(t)
+        self.modules[best].planner.learn_rows(T)
         return best
 
     def replan(self, max_backups: int | None = None) -> int:

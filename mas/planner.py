@@ -172,6 +172,24 @@ class Planner:
         m.total += weight
         return self._finish(result, self.n_backups)
 
+    def learn_rows(self, T: np.ndarray) -> int:
+        """``learn`` (weight 1) of each checked row (s, a, r, x, tau) of ``T`` in order, in compiled calls
+        (the same result); returns the sweep backups done."""
+        m = self.model
+        m._reserve(len(T))
+        i = backups = 0
+        while i < len(T):
+            m._n_ent, i, done, result = _sweep.learn_rows(self._F, self._I, self._heap, m._ent, m._cnt, m._heads,
+                                                          m._stats, self.gamma, self.theta, self.n_backups,
+                                                          m._n_ent, T, i)
+            self.backups += done
+            backups += done
+            if result < 0:
+                backups += self._finish(result, self.n_backups)
+        for _ in range(len(T)):
+            m.total += 1.0                # (one addition per row, as learn's: the total may be fractional)
+        return backups
+
     def sweep(self, max_backups: int | None = None) -> int:
         """Propagate queued value changes until ``max_backups`` Q entries were updated (None: converge).
 

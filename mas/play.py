@@ -9,8 +9,9 @@ and, when the held transition (state, action, summed reward, duration) ends in s
 ``done``):
 
 1. observes it: the hard-selection step of ``mas._agent_kernel`` (score, select, learn, re-plan);
-2. logs it with its prediction error in ``rows`` (s, a, r, s2 (-1 terminal), tau, done, error) and
-   counts the selected module;
+2. logs it with its prediction error in ``rows`` (s, a, r, s2 (-1 terminal), tau, done, error, held: 1 when
+   learning by episode held it, which ``close`` and ``resolve`` hand to the agent in order) and counts the
+   selected module;
 3. unless ``ended`` or ``done``: picks the next action epsilon-greedily at the exploration rate of the
    selected module's experience, drawing from the PCG64 state ``rng_state`` (``mas._rng``), and starts
    holding it.
@@ -19,9 +20,8 @@ It returns ``KEEP`` while the action is held, else the next action (-1 after the
 code below ``KEEP`` where Python must finish the step, which ``resolve(code)`` does: ``RESOLVE`` (module
 assignment, entry-table growth, a sweep that needs a bigger heap or a rebuilt queue) or ``FULL`` (the
 log is full: it grows). ``close`` writes the agent's counters back. Between ``open`` and ``close`` only
-``step``/``resolve`` may touch the agent. Soft selection, learning by episode (``ModularAgent.fast_step``
-false), or more modules than ``_STEPS`` has kernels for run the same protocol on ``Holder.advance`` and
-``ModularAgent.observe_act``; tests check both against observe + act, bit for bit.
+``step``/``resolve`` may touch the agent. Soft selection (``compiled = False``, or more modules than
+``_STEPS`` has kernels for) runs the same protocol on ``Holder.advance`` and ``ModularAgent.observe_act``; tests check both against observe + act, bit for bit.
 """
 from __future__ import annotations
 
@@ -31,7 +31,7 @@ from functools import partial
 import numpy as np
 from numba import njit
 
-from mas._agent_kernel import PYTHON, TRAINED, _step, _window_sum, act_one, exploration_rate
+from mas._agent_kernel import HELD, PYTHON, TRAINED, _step, _window_sum, act_one, exploration_rate
 from mas._packed import Packed, b1_2, f8_1, f8_2, f8_3, i8_1, i8_2, u8_1
 from mas._rng import ArrayRNG
 from mas.forward_model import Transition
@@ -39,11 +39,12 @@ from mas.holding import ACTION, COUNTS, DURATION, REWARD, STATE, STEPS, Holder, 
 from mas.modular_agent import ModularAgent, exploration
 
 KEEP, RESOLVE, FULL = -2, -3, -4
-# Play.ints: the agent's scalars, the step Python finishes (s2, done, act, the action decided), then per
-# module (max_modules each) entry counts, backups of this session, transitions used, the order of first
-# use; Play.floats: per module its experience
+# Play.ints: the agent's scalars, the step Python finishes (s2, done, act, the action decided), the log's
+# rows before which the held ones were handed to the agent, then per module (max_modules each) entry
+# counts, backups of this session, transitions used, the order of first use; Play.floats: per module its
+# experience
 (SELECTED, LOCK, N_STEPS, LEARNING, SPAWN_OPEN, PENDING, CODE, MODULE, RESULT, N_ROWS, ORDER,
- S2, DONE, ACT, NEXT) = range(15)
+ S2, DONE, ACT, NEXT, FLUSHED) = range(16)
 HEADER = 16
 # The packed slots (mas._packed): the Holder's and the gate's arrays, the Play's own, then per module
 # LearningModule.arrays()
@@ -91,6 +92,7 @@ def _decide(mods, wt, wll, wknown, wpos, allowed, consts, ints, floats, rows, ho
     ints[SELECTED], ints[LOCK] = selected, lock
     rows[n, 0], rows[n, 1], rows[n, 2], rows[n, 3] = s, a, r, s2
     rows[n, 4], rows[n, 5], rows[n, 6] = tau, 1.0 if done else 0.0, 1.0 - math.exp(ll)
+    rows[n, 7] = 1.0 if code == HELD else 0.0
     ints[N_ROWS] = n + 1
     if code == TRAINED:
         totals[k] += 1.0
@@ -308,7 +310,7 @@ class Play:
         self.ints = np.zeros(HEADER + 4 * M, dtype=np.int64)
         self.floats = np.zeros(M)
         self._reliability = np.zeros(M)  # summary's scratch
-        self.rows = np.zeros((capacity, 7))
+        self.rows = np.zeros((capacity, 8))   # (the log's 7 columns, held: learning by episode)
         self._packed = Packed(FIRST_MODULE + PER_MODULE * min(M, len(_STEPS)))
         self.compiled = False             # set by open: the agent's hard, compiled step
         self.step = self._step_python
@@ -342,7 +344,7 @@ class Play:
         self._store()
         agent = self.agent
         if ints[CODE] == PYTHON:
-            s, a, r, s2_, tau, done_f, _ = self.rows[ints[N_ROWS] - 1].tolist()
+            s, a, r, s2_, tau, done_f, _, _ = self.rows[ints[N_ROWS] - 1].tolist()
             agent._learn(Transition(int(s), int(a), r, int(s2_), tau, bool(done_f)))   # may assign a module
         else:
             planner = agent.modules[int(ints[MODULE])].planner
@@ -426,7 +428,7 @@ class Play:
             ints[HEADER:HEADER + K] = n_ents
             ints[HEADER + M:HEADER + 2 * M] = 0
         self.floats[:K] = [m.model.total for m in modules]
-        if K > len(_STEPS) or not agent.fast_step:   # (learning by episode: from the second module on)
+        if K > len(_STEPS):
             self.compiled, self.step = False, self._step_python
             return
         self._pack()
@@ -452,6 +454,12 @@ class Play:
         K = len(agent.modules)
         head = self.ints.tolist()   # (one numpy call)
         n_ents, backups = head[HEADER:HEADER + K], head[HEADER + M:HEADER + M + K]
+        n, flushed = head[N_ROWS], head[FLUSHED]
+        if n > flushed and agent.learn_by == "episode":   # the rows the kernel held, in order, to the agent
+            for s, a, r, s2, tau, done, _, held in self.rows[flushed:n].tolist():
+                if held:
+                    agent._held.append(Transition(int(s), int(a), r, int(s2), tau, bool(done)))
+        self.ints[FLUSHED] = n
         agent._set_selected(head[SELECTED])
         agent.lock, agent.steps = head[LOCK], head[N_STEPS]
         n = head[N_ROWS]
@@ -473,7 +481,7 @@ class Play:
         s, a, r, tau = h.state, h.action, h.reward, h.duration
         selected, action = agent.observe_act(s, a, r, None if done else s2, tau, done, act and not done,
                                              self.explore, self.rng_state)
-        self.rows[n] = (s, a, r, -1 if done else s2, tau, float(done), agent.last_prediction_error)
+        self.rows[n] = (s, a, r, -1 if done else s2, tau, float(done), agent.last_prediction_error, 0.0)
         ints[N_ROWS] = n + 1
         if n + 1 == len(self.rows):
             self._grow()

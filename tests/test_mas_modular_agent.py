@@ -271,9 +271,9 @@ def _compiled_vs_python_data(done_p, rng):
     return data, events
 
 
-def _pair(n=2, patience_window=None):
+def _pair(n=2, patience_window=None, learn_by="step"):
     agents = [ModularAgent(2 * S, A, max_modules=3, min_experience=100, window=WINDOW, patience=PATIENCE,
-                           patience_window=patience_window, gamma=0.9) for _ in range(n)]
+                           patience_window=patience_window, gamma=0.9, learn_by=learn_by) for _ in range(n)]
     agents[-1].compiled = False
     return agents
 
@@ -289,21 +289,28 @@ def _apply(agents, event):
 
 @pytest.mark.parametrize("patience_window", [None, 2 * PATIENCE])
 @pytest.mark.parametrize("done_p", [0.0, 0.05])
-def test_compiled_observe_equals_the_python_step(done_p, patience_window):
+@pytest.mark.parametrize("learn_by", ["step", "episode"])
+def test_compiled_observe_equals_the_python_step(done_p, patience_window, learn_by):
     """Hard selection's one-call step (mas._agent_kernel) against the Python step: every table, the
-    window and the gate state agree bit for bit after every transition."""
+    window and the gate state (the held transitions included) agree bit for bit after every transition,
+    and after each end_episode (every 37 transitions)."""
     rng = np.random.default_rng(3)
     data, events = _compiled_vs_python_data(done_p, rng)
-    fast, slow = _pair(patience_window=patience_window)
-    ties = 0
+    fast, slow = _pair(patience_window=patience_window, learn_by=learn_by)
+    ties = handed = 0
     for k, t in enumerate(data):
         if k in events:
             _apply((fast, slow), events[k])
+        if k % 37 == 36:
+            learner = fast.end_episode()
+            assert learner == slow.end_episode()
+            handed += learner is not None
         assert fast.observe(*t) == slow.observe(*t)
         assert _state(fast) == _state(slow), f"transition {k}"
         ties += len(set(fast.scores())) < fast.n_modules
     assert fast.n_modules >= 2 and len(fast.spawn_steps) >= 1 and fast.selected == 0
     assert ties > 50                                    # the tie rule (keep the current module) was exercised
+    assert (handed > 5) == (learn_by == "episode")      # (and the kernel held transitions)
 
 
 @pytest.mark.parametrize("patience_window", [None, 2 * PATIENCE])

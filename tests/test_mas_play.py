@@ -104,8 +104,7 @@ def make_agents(selection, learn_by="step"):
     ("hard", True, 4, "step"), ("hard", True, 1, "step"), ("hard", False, 4, "step"), ("soft", True, 4, "step"),
     ("hard", True, 4, "episode")])
 def test_play_equals_observe_then_act(selection, compiled, kernels, learn_by, monkeypatch):
-    """(kernels 1, or learning by episode: past one module the Play goes on in Python, from the step that
-    assigned the second.)"""
+    """(kernels 1: past one module the Play goes on in Python, from the step that assigned the second.)"""
     monkeypatch.setattr(mas.play, "_STEPS", mas.play._STEPS[:kernels])
     fast, slow = make_agents(selection, learn_by)
     fast.compiled = compiled
@@ -163,7 +162,7 @@ def test_play_equals_observe_then_act(selection, compiled, kernels, learn_by, mo
     assert fast.n_modules >= 2 and fast.spawn_steps
     if selection == "hard" and compiled:
         assert resolved > 10                                     # Python finished assignment and growth steps
-        assert play.compiled == (fast.n_modules <= kernels and learn_by == "step")
+        assert play.compiled == (fast.n_modules <= kernels)
 
 
 def test_compiled_error_mean_is_numpys_mean_bit_for_bit():
