@@ -282,6 +282,37 @@ def test_heap_growth_continues_the_sweep_exactly():
     assert small.planner.pending() == big.planner.pending() == 0
 
 
+@pytest.mark.parametrize("n_backups", [1, 30])
+def test_learn_rows_equals_learning_one_by_one(n_backups):
+    """Planner.learn_rows (a batch in compiled calls: learning by episode's end) against observe per
+    transition, with fractional experience, a heap too small for the sweeps (they must grow it) and, with
+    one backup per transition, queues that outgrow 4 (S + 1) entries (they are rebuilt)."""
+    S, A, stream, _ = _random_stream(3, n=2000)
+    one, batch = (LearningModule(S, A, gamma=GAMMA, n_backups=n_backups, theta=1e-9) for _ in range(2))
+    for module in (one, batch):
+        module.observe(stream[0], weight=0.3)
+    one.planner._heap = one.planner._heap[:S + 2].copy()
+    batch.planner._heap = batch.planner._heap[:S + 2].copy()
+    finish, stops = batch.planner._finish, []
+    batch.planner._finish = lambda r, limit: (stops.append(r), finish(r, limit))[1]
+    for t in stream[1:]:
+        one.observe(t)
+    T = np.array([(s, a, r, S if done else s2, tau) for s, a, r, s2, tau, done in stream[1:]])
+    before = batch.planner.backups
+    backups = batch.planner.learn_rows(T)
+    assert -1 in stops and (n_backups > 1 or min(stops) < -1)
+    assert backups == batch.planner.backups - before and batch.planner.backups == one.planner.backups
+    assert batch.model.total == one.model.total
+    p, q = one.planner, batch.planner
+    assert p._F.tobytes() == q._F.tobytes() and p._I.tobytes() == q._I.tobytes()
+    assert p.pending() == q.pending() and p._heap[:p.pending()].tobytes() == q._heap[:q.pending()].tobytes()
+    assert one.model._stats.tobytes() == batch.model._stats.tobytes()
+    assert one.model._n_ent == batch.model._n_ent
+    n = one.model._n_ent
+    assert one.model._ent[:n].tobytes() == batch.model._ent[:n].tobytes()
+    assert one.model._cnt[:n].tobytes() == batch.model._cnt[:n].tobytes()
+
+
 def test_snapshot_round_trip_and_pickle_keep_the_tables_live():
     import pickle
     S, A, stream, weights = _random_stream(3)
