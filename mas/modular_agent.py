@@ -281,8 +281,8 @@ class ModularAgent:
             self.resp[selected] = 1.0
 
     def observe_many(self, transitions) -> None:
-        """``observe`` each transition in order, with the same result; hard selection runs the sequence in
-        compiled calls (a learner replaying an episode).  ``transitions``: rows (s, a, r, s2, tau, done),
+        """``observe`` each transition in order, with the same result; hard selection learning by step runs
+        the sequence in compiled calls (a learner replaying an episode).  ``transitions``: rows (s, a, r, s2, tau, done),
         s2 None (or -1) for a terminal one; all are checked before any is learned."""
         rows = self._checked_rows(transitions)
         if not self._fast_sequence:
@@ -293,8 +293,9 @@ class ModularAgent:
 
     def replay(self, episodes, clear_window: bool = False, episode_backups: int | None = None) -> None:
         """Learn whole episodes as the play loop does: for each, ``new_episode(clear_window)``,
-        ``observe_many(rows)`` and, when learning, ``replan(episode_backups)``, with the same result;
-        hard selection runs them in compiled calls (a distributed master replaying a batch of trials).
+        ``observe_many(rows)`` and, when learning, ``end_episode()`` and ``replan(episode_backups)``, with the
+        same result; hard selection learning by step runs them in compiled calls (a distributed master
+        replaying a batch of trials).
         ``episodes``: one sequence of rows per episode (``observe_many``'s); all are checked first."""
         episodes = [self._checked_rows(rows) for rows in episodes]
         if not self._fast_sequence:
