@@ -16,7 +16,7 @@ Arguments: ``mods`` is a tuple with one tuple per module, ``LearningModule.array
 ``mas.selection.ReliabilityWindow``'s ring buffers; ``consts`` = (min_visits, log(spawn_threshold),
 min_known, gamma, theta, n_backups, prior / (S + 1), prior, min_experience, 1 if learning by episode else 0).
 Learning by episode, a transition the selected module would learn with several modules and no lock is not
-learned but handed back as ``HELD`` (``ModularAgent._train``); ``replay_seq`` is not used then.
+learned but handed back as ``HELD`` (``ModularAgent._train``); ``replay_seq`` marks such rows in ``held``.
 """
 from __future__ import annotations
 
@@ -28,7 +28,8 @@ from mas import _rng
 from mas._sweep import _count, _drain, _find, greedy, nth_best, update
 
 TRAINED, NOT_TRAINED, PYTHON, HELD = 0, 1, 2, 3   # HELD: learning by episode, the caller holds it
-DONE, ROW, SWEEP = 0, 1, 2   # replay_seq: finished; a row, or a module's sweep, needs Python
+DONE, ROW, SWEEP, ENDED = 0, 1, 2, 3   # replay_seq: finished; a row, or a module's sweep, needs Python;
+# learning by episode, an episode's rows are done and Python learns the held ones (then the sweeps)
 
 
 @njit(cache=True)
@@ -139,7 +140,7 @@ def act_one(F, s, A, e, st):
 
 @njit(cache=True)
 def replay_seq(mods, n_ents, totals, backups, swept, wt, wll, wknown, wpos, allowed, T, ends, pos, clear, sweep,
-               limit, selected, lock, learning, spawn_open, pending, consts):
+               limit, selected, lock, learning, spawn_open, pending, consts, held):
     """Whole episodes as the play loop learns them: episode e is rows ``ends[e-1]..ends[e]-1`` of ``T``
     (s, a, r, s2, tau, done); each is ``ModularAgent.new_episode`` (``clear``: empty the window), the
     hard-selection step (``_step``) over its rows, then, with ``sweep`` and ``learning``, every module's
@@ -151,7 +152,9 @@ def replay_seq(mods, n_ents, totals, backups, swept, wt, wll, wknown, wpos, allo
     and the module selected; ``code`` PYTHON: Python learns it, TRAINED: ``result`` < 0 for
     ``Planner._finish``) or SWEEP (module k's sweep returned ``result`` < 0: ``Planner._finish``),
     selected, lock, log P of the last row scored, rows scored (a stopping row included), code, k, result).
-    ``observe_many`` is one episode of it without the sweeps."""
+    ``observe_many`` is one episode of it without the sweeps. Learning by episode (``consts[9]``), a row
+    ``_step`` held gets ``held[row] = 1``, and with ``sweep`` and ``learning`` each episode stops after its
+    rows (ENDED, ``pos`` at its sweeps) for Python's ``end_episode``."""
     terminal = mods[0][6].shape[1]
     K = len(mods)
     ll, scored = 0.0, 0
@@ -173,12 +176,17 @@ def replay_seq(mods, n_ents, totals, backups, swept, wt, wll, wknown, wpos, allo
                 scored += 1
                 if code == TRAINED:
                     totals[k] += 1.0
+                elif code == HELD:
+                    held[i] = 1.0
                 if code == PYTHON or (code == TRAINED and result < 0):
                     pos[0], pos[1], pos[2] = e, i, 1
                     return ROW, selected, lock, ll, scored, code, k, result
                 if code == TRAINED:
                     backups[k] += result
                 i += 1
+            if sweep and learning and consts[9] != 0.0:
+                pos[0], pos[1], pos[2] = e, i, 2
+                return ENDED, selected, lock, ll, scored, NOT_TRAINED, selected, 0
             phase = 2 if sweep and learning else 2 + K
         while phase < 2 + K:
             k = phase - 2

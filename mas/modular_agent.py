@@ -53,7 +53,7 @@ import math
 
 import numpy as np
 
-from mas._agent_kernel import DONE, HELD, PYTHON, ROW, TRAINED, first_bad_row, observe_one, replay_seq
+from mas._agent_kernel import DONE, ENDED, HELD, PYTHON, ROW, TRAINED, first_bad_row, observe_one, replay_seq
 from mas._agent_kernel import exploration_rate as compiled_rate
 from mas._rng import ArrayRNG
 from mas._snapshot import check_index, expect
@@ -157,10 +157,6 @@ class ModularAgent:
         """Whether each transition is observed in one compiled call (hard selection)."""
         return self.compiled and self.selection == "hard"
 
-    @property
-    def _fast_sequence(self) -> bool:
-        """Whether a sequence of transitions runs in compiled calls (which go on past a module assignment)."""
-        return self.compiled and self.selection == "hard" and self.learn_by == "step"
 
     @property
     def n_modules(self) -> int:
@@ -281,11 +277,11 @@ class ModularAgent:
             self.resp[selected] = 1.0
 
     def observe_many(self, transitions) -> None:
-        """``observe`` each transition in order, with the same result; hard selection learning by step runs
-        the sequence in compiled calls (a learner replaying an episode).  ``transitions``: rows (s, a, r, s2, tau, done),
+        """``observe`` each transition in order, with the same result; hard selection runs the sequence
+        in compiled calls (a learner replaying an episode).  ``transitions``: rows (s, a, r, s2, tau, done),
         s2 None (or -1) for a terminal one; all are checked before any is learned."""
         rows = self._checked_rows(transitions)
-        if not self._fast_sequence:
+        if not self.fast_step:
             for s, a, r, s2, tau, done in rows.tolist():
                 self.observe(int(s), int(a), r, int(s2), tau, bool(done))
             return
@@ -294,11 +290,11 @@ class ModularAgent:
     def replay(self, episodes, clear_window: bool = False, episode_backups: int | None = None) -> None:
         """Learn whole episodes as the play loop does: for each, ``new_episode(clear_window)``,
         ``observe_many(rows)`` and, when learning, ``end_episode()`` and ``replan(episode_backups)``, with the
-        same result; hard selection learning by step runs them in compiled calls (a distributed master
+        same result; hard selection runs them in compiled calls (a distributed master
         replaying a batch of trials).
         ``episodes``: one sequence of rows per episode (``observe_many``'s); all are checked first."""
         episodes = [self._checked_rows(rows) for rows in episodes]
-        if not self._fast_sequence:
+        if not self.fast_step:
             for rows in episodes:
                 self.new_episode(clear_window=clear_window)
                 self.observe_many(rows)
@@ -316,6 +312,15 @@ class ModularAgent:
     def _replay_compiled(self, T: np.ndarray, ends: np.ndarray, *, clear: bool, sweep: bool, limit: int) -> None:
         """``replay_seq`` over checked rows ``T`` cut into episodes at ``ends``; Python does what it hands back."""
         w, pos = self._window, np.zeros(3, dtype=np.int64)
+        held, flushed = np.zeros(len(T)), 0   # learning by episode: the rows the kernel held
+
+        def flush(upto: int) -> None:        # held rows before ``upto`` to the agent, in order
+            nonlocal flushed
+            for i in (np.flatnonzero(held[flushed:upto]) + flushed).tolist():
+                s, a, r, s2, tau, done = T[i].tolist()
+                self._held.append(Transition(int(s), int(a), r, int(s2), tau, bool(done)))
+            flushed = max(flushed, upto)
+
         while True:
             modules = self.modules
             K = len(modules)
@@ -328,7 +333,7 @@ class ModularAgent:
             stop, selected, self.lock, ll, scored, code, k, result = replay_seq(
                 tuple([m.arrays() for m in modules]), n_ents, totals, backups, swept, w._t, w._ll, w._known, w._pos,
                 self._allowed_or_all(), T, ends, pos, clear, sweep, limit, self.selected, self.lock, self.learning,
-                spawn_open, len(self._pending), self._consts)
+                spawn_open, len(self._pending), self._consts, held)
             for m, ne, tot, bk, sw in zip(modules, n_ents.tolist(), totals.tolist(), backups.tolist(), swept.tolist()):
                 m.model._n_ent, m.model.total = ne, tot
                 m.planner.backups += bk + sw
@@ -337,6 +342,8 @@ class ModularAgent:
             self._set_selected(selected)
             if stop == ROW:                # row pos[1] was scored and the module selected; Python finishes it
                 self.steps += scored - 1   # (it counts once learned, as in observe)
+                flush(pos[1])
+                flushed = pos[1] + 1
                 if code == PYTHON:
                     s, a, r, s2, tau, done = T[pos[1]].tolist()
                     self._learn(Transition(int(s), int(a), r, int(s2), tau, bool(done)))
@@ -346,7 +353,12 @@ class ModularAgent:
                 pos[1] += 1
                 continue
             self.steps += scored
+            if stop == ENDED:              # learning by episode: the episode's rows are done
+                flush(pos[1])
+                self.end_episode()
+                continue
             if stop == DONE:
+                flush(len(T))
                 return
             modules[k].planner._finish(result, limit)   # module k's sweep needs a bigger heap or a new queue
             pos[2] += 1

@@ -313,14 +313,15 @@ def test_compiled_observe_equals_the_python_step(done_p, patience_window, learn_
     assert (handed > 5) == (learn_by == "episode")      # (and the kernel held transitions)
 
 
-@pytest.mark.parametrize("patience_window", [None, 2 * PATIENCE])
+@pytest.mark.parametrize("patience_window, learn_by", [(None, "step"), (2 * PATIENCE, "step"), (None, "episode")])
 @pytest.mark.parametrize("done_p", [0.0, 0.05])
-def test_observe_many_equals_observing_one_by_one(done_p, patience_window):
+def test_observe_many_equals_observing_one_by_one(done_p, patience_window, learn_by):
     """observe_many (whole sequences in compiled calls, back to Python for assignment and growth) against
-    the Python step, in chunks of random length ("episodes"), events between chunks."""
+    the Python step, in chunks of random length ("episodes"), events between chunks (learning by episode:
+    the held transitions too, and every other chunk ends its episode)."""
     rng = np.random.default_rng(4)
     data, events = _compiled_vs_python_data(done_p, rng)
-    fast, slow = _pair(patience_window=patience_window)
+    fast, slow = _pair(patience_window=patience_window, learn_by=learn_by)
     cuts = sorted(set(rng.integers(1, len(data), size=120).tolist()) | set(events) | {len(data)})
     start = 0
     for stop in cuts:
@@ -331,6 +332,8 @@ def test_observe_many_equals_observing_one_by_one(done_p, patience_window):
         for t in chunk:
             slow.observe(*t)
         assert _state(fast) == _state(slow), f"transitions {start}..{stop}"
+        if len(chunk) % 2:
+            assert fast.end_episode() == slow.end_episode()
         start = stop
     assert fast.n_modules >= 2
     ok = (0, 0, 0.0, 1, 1.0, False)
@@ -346,10 +349,11 @@ def test_observe_many_equals_observing_one_by_one(done_p, patience_window):
     assert _state(fast) == _state(slow)
 
 
-@pytest.mark.parametrize("episode_backups", [3, None])
+@pytest.mark.parametrize("episode_backups, learn_by", [(3, "step"), (None, "step"), (3, "episode")])
 @pytest.mark.parametrize("clear_window", [False, True])
 @pytest.mark.parametrize("done_p", [0.0, 0.05])
-def test_replay_equals_new_episode_observe_replan_in_turn(done_p, clear_window, episode_backups, monkeypatch):
+def test_replay_equals_new_episode_observe_replan_in_turn(done_p, clear_window, episode_backups, learn_by,
+                                                          monkeypatch):
     """replay (batches of whole episodes in compiled calls: a distributed master) against the Python
     step fed each episode as the play loop feeds it (new_episode, observe each transition, replan),
     through module assignment, learning off, a restriction, and sweeps that grow the heap or rebuild
@@ -364,7 +368,8 @@ def test_replay_equals_new_episode_observe_replan_in_turn(done_p, clear_window, 
     data, events = _compiled_vs_python_data(done_p, rng)
     # one backup per transition: the queue outgrows 4 (S + 1) entries and is rebuilt
     fast, slow, plain = [ModularAgent(2 * S, A, max_modules=3, min_experience=100, window=WINDOW, patience=PATIENCE,
-                                      patience_window=2 * PATIENCE, gamma=0.9, n_backups=1) for _ in range(3)]
+                                      patience_window=2 * PATIENCE, gamma=0.9, n_backups=1, learn_by=learn_by)
+                         for _ in range(3)]
     slow.compiled = plain.compiled = False         # plain: replay's own Python path
     cuts = sorted(set(rng.integers(1, len(data), size=150).tolist()) | set(events) | {len(data)})
     episodes, start = [], 0
@@ -385,6 +390,7 @@ def test_replay_equals_new_episode_observe_replan_in_turn(done_p, clear_window, 
                 for t in chunk:
                     slow.observe(*t)
                 if slow.learning:
+                    slow.end_episode()
                     slow.replan(episode_backups)
             assert _state(fast) == _state(slow) == _state(plain), f"episodes up to {j}"
             batch = []
