@@ -38,12 +38,13 @@ def block_rates(outs: list[str], block: int) -> list[float]:
 def side_rates(trials: int, seeds: int, block: int, workers: int) -> dict[str, list[list[float]]]:
     """Per side, per seed: ``block_rates`` of a monolithic passer trained against that side alone."""
     with tempfile.TemporaryDirectory() as tmp:
+        runs = [(side, seed) for side in SIDES for seed in range(seeds)]
         jobs = [(str(MONO), [f"game.options.interceptor={side}", f"trials={trials}", "logging.tensorboard=false"],
-                 seed, f"{tmp}/{side}_{seed}") for side in SIDES for seed in range(seeds)]
+                 seed, f"{tmp}/{side}_{seed}") for side, seed in runs]
         dirs = run_parallel(train_one, jobs, workers)
         rates = {side: [] for side in SIDES}
-        for (_, overrides, _, _), run in zip(jobs, dirs):
-            rates[overrides[0].rsplit("=", 1)[1]].append(block_rates(outcomes(run), block))
+        for (side, _), run in zip(runs, dirs):
+            rates[side].append(block_rates(outcomes(run), block))
     return rates
 
 

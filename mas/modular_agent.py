@@ -157,7 +157,6 @@ class ModularAgent:
         """Whether each transition is observed in one compiled call (hard selection)."""
         return self.compiled and self.selection == "hard"
 
-
     @property
     def n_modules(self) -> int:
         return len(self.modules)
@@ -316,10 +315,9 @@ class ModularAgent:
 
         def flush(upto: int) -> None:        # held rows before ``upto`` to the agent, in order
             nonlocal flushed
-            for i in (np.flatnonzero(held[flushed:upto]) + flushed).tolist():
-                s, a, r, s2, tau, done = T[i].tolist()
-                self._held.append(Transition(int(s), int(a), r, int(s2), tau, bool(done)))
-            flushed = max(flushed, upto)
+            if upto > flushed:
+                self._hold_rows(T[flushed:upto][held[flushed:upto] != 0])
+                flushed = upto
 
         while True:
             modules = self.modules
@@ -443,6 +441,11 @@ class ModularAgent:
             self.allowed = ids
         self.lock = 0
         self._select()
+
+    def _hold_rows(self, rows: np.ndarray) -> None:
+        """Hold checked rows (s, a, r, s2 (-1 terminal), tau, done) that a compiled step held, in order."""
+        self._held += [Transition(int(s), int(a), r, int(s2), tau, bool(done))
+                       for s, a, r, s2, tau, done in rows.tolist()]
 
     def end_episode(self) -> int | None:
         """``learn_by="episode"``: the transitions held this episode go to the module, among those the gate

@@ -21,7 +21,8 @@ code below ``KEEP`` where Python must finish the step, which ``resolve(code)`` d
 assignment, entry-table growth, a sweep that needs a bigger heap or a rebuilt queue) or ``FULL`` (the
 log is full: it grows). ``close`` writes the agent's counters back. Between ``open`` and ``close`` only
 ``step``/``resolve`` may touch the agent. Soft selection (``compiled = False``, or more modules than
-``_STEPS`` has kernels for) runs the same protocol on ``Holder.advance`` and ``ModularAgent.observe_act``; tests check both against observe + act, bit for bit.
+``_STEPS`` has kernels for) runs the same protocol on ``Holder.advance`` and ``ModularAgent.observe_act``;
+tests check both against observe + act, bit for bit.
 """
 from __future__ import annotations
 
@@ -456,13 +457,11 @@ class Play:
         n_ents, backups = head[HEADER:HEADER + K], head[HEADER + M:HEADER + M + K]
         n, flushed = head[N_ROWS], head[FLUSHED]
         if n > flushed and agent.learn_by == "episode":   # the rows the kernel held, in order, to the agent
-            for s, a, r, s2, tau, done, _, held in self.rows[flushed:n].tolist():
-                if held:
-                    agent._held.append(Transition(int(s), int(a), r, int(s2), tau, bool(done)))
+            logged = self.rows[flushed:n]
+            agent._hold_rows(logged[logged[:, 7] != 0, :6])
         self.ints[FLUSHED] = n
         agent._set_selected(head[SELECTED])
         agent.lock, agent.steps = head[LOCK], head[N_STEPS]
-        n = head[N_ROWS]
         if n:                                   # the last observed transition's (as observe leaves it)
             agent.last_prediction_error = float(self.rows[n - 1, 6])
         for m, n_ent, total, done in zip(agent.modules, n_ents, self.floats[:K].tolist(), backups):
