@@ -38,6 +38,15 @@
 #   so the monolithic runs and stage 1 are the same either way). By step (the paper's), the module
 #   kept from the previous trial learned a trial's first transitions before the gate turned to the
 #   other side's module, and drifted towards predicting both sides.
+# - act_on mixture, clear_window_each_episode: each trial starts with an empty window, and the
+#   passer acts greedily on both modules' Q weighted by their responsibilities (softmax of the
+#   window scores: the posterior over the two sides), so until the trial shows its side it hedges
+#   between them (mas.modular_agent). With the window kept from the previous trial and the selected
+#   module acting, that trial's module played the first steps: in stage 3 of multi + schedule a
+#   trial after one of the other side succeeded 52.8 % of the time, after one of the same side
+#   65.9 % (20 seeds); with both settings 64.6 and 64.8 %. Either alone did not do it (seeds 0-5:
+#   clearing only 60.4 %, mixing only 58.5 %, neither 58.1 %). With one module neither changes
+#   what is learned or done.
 experiment: mono_noschedule
 seed: 0
 trials: 750
@@ -66,6 +75,8 @@ algo:
       epsilon_halflife: 3000
       hold: 30
       learn_by: episode         # (see above)
+      act_on: mixture           # (see above)
+      clear_window_each_episode: true
       # §2.4: the ball's centroid on the normal image (u: 4 bins + not seen; v: 3 bins), the angle
       # between the ball and the interceptor (5), the angles between the ball and the receivers
       # (4 each), all from the omni camera: 6*3*5*4*4 = 1440 states.

@@ -38,12 +38,22 @@
 #   so the monolithic runs and stage 1 are the same either way). By step (the paper's), the module
 #   kept from the previous trial learned a trial's first transitions before the gate turned to the
 #   other side's module, and drifted towards predicting both sides.
+# - act_on mixture, clear_window_each_episode: each trial starts with an empty window, and the
+#   passer acts greedily on both modules' Q weighted by their responsibilities (softmax of the
+#   window scores: the posterior over the two sides), so until the trial shows its side it hedges
+#   between them (mas.modular_agent). With the window kept from the previous trial and the selected
+#   module acting, that trial's module played the first steps: in stage 3 of multi + schedule a
+#   trial after one of the other side succeeded 52.8 % of the time, after one of the same side
+#   65.9 % (20 seeds); with both settings 64.6 and 64.8 %. Either alone did not do it (seeds 0-5:
+#   clearing only 60.4 %, mixing only 58.5 %, neither 58.1 %). With one module neither changes
+#   what is learned or done.
 # - selection hard (the schema default, the paper's: the best-predicting module acts and learns).
-#   Without the schedule a second module is assigned in 10 of 20 seeds (at trials 151-291, once
-#   the first has learned 4000 transitions of both sides), and it never becomes one side's module
-#   but in 1 seed: the first module learns both sides (the interceptor's bearing is in the state).
-#   Stage 3, seeds 0-19: 48.2 %, the lowest of the four curves, just below mono + schedule's
-#   48.5 % (by step 46.2 %; mas reproduce fig7 --seeds 20).
+#   Without the schedule a second module is assigned in 6 of 20 seeds (at trials 152-194, once
+#   the first has learned 4000 transitions of both sides), and it becomes one side's module in 1
+#   seed: the first module learns both sides (the interceptor's bearing is in the state).
+#   Stage 3, seeds 0-19: 47.2 %, the lowest of the four curves, just below mono + schedule's
+#   48.5 % (with the window kept and the selected module acting 48.2 %, by step 46.2 %; mas
+#   reproduce fig7 --seeds 20). Over seeds 0-2 alone it is not the lowest (63 % against 50 %).
 experiment: multi_noschedule
 seed: 0
 trials: 750
@@ -72,6 +82,8 @@ algo:
       epsilon_halflife: 3000
       hold: 30
       learn_by: episode         # (see above)
+      act_on: mixture           # (see above)
+      clear_window_each_episode: true
       # §2.4: the ball's centroid on the normal image (u: 4 bins + not seen; v: 3 bins), the angle
       # between the ball and the interceptor (5), the angles between the ball and the receivers
       # (4 each), all from the omni camera: 6*3*5*4*4 = 1440 states.

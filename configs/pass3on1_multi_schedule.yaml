@@ -38,20 +38,28 @@
 #   so the monolithic runs and stage 1 are the same either way). By step (the paper's), the module
 #   kept from the previous trial learned a trial's first transitions before the gate turned to the
 #   other side's module, and drifted towards predicting both sides.
-# - selection hard (the schema default, the paper's: the best-predicting module acts).
-#   Seeds 0-19, stage 3: 59.1 % (standard error 1.6) against mono + schedule's 48.5 % (3.2); by
-#   step 52.3 % (1.9). The most-selected module of a stage-3 trial is the other side's in 6.0 % of
-#   trials (by step 18.7 %); those succeed 15.6 % of the time against 62.0 % on the side's own
-#   module. By step the gate kept the previous trial's module into the next: the first three
-#   transitions of a trial are predicted alike by both modules (the own one better in 40-63 % of
-#   them, seeds 0-3), so 38-57 % of stage-3 trials started on the other side's module; they
-#   succeeded 41 % of the time against 58 % (means over the 8 side-seed pairs). Soft selection
-#   (MOSAIC: act on the responsibility-mixed Q, train every module by its responsibility; --set
-#   algo.learners.passer_0.selection=soft --set algo.learners.passer_0.learn_by=step) plays the
-#   own module in 88.7 % of stage-3 trials and scores 56.3 % (2.3). By step, clearing the window
-#   at each episode start, or a window of 3 or 10, did not help (with spawn_lock 1500: 49.3, 51.3,
-#   42.4 against 50.3 %); by episode, clearing it gave 61.3 against 58.6 % over seeds 0-7, within
-#   the noise.
+# - act_on mixture, clear_window_each_episode: each trial starts with an empty window, and the
+#   passer acts greedily on both modules' Q weighted by their responsibilities (softmax of the
+#   window scores: the posterior over the two sides), so until the trial shows its side it hedges
+#   between them (mas.modular_agent). With the window kept from the previous trial and the selected
+#   module acting, that trial's module played the first steps: in stage 3 of multi + schedule a
+#   trial after one of the other side succeeded 52.8 % of the time, after one of the same side
+#   65.9 % (20 seeds); with both settings 64.6 and 64.8 %. Either alone did not do it (seeds 0-5:
+#   clearing only 60.4 %, mixing only 58.5 %, neither 58.1 %). With one module neither changes
+#   what is learned or done.
+# - selection hard (the schema default, the paper's: the best-predicting module is selected; it
+#   learns, and without act_on mixture it acts). Seeds 0-19, stage 3 (mas reproduce fig7 --seeds
+#   20): 64.7 % (standard error 2.0) against mono + schedule's 48.5 % (3.2); by episode with the
+#   window kept and the selected module acting 59.1 % (1.6), by step 52.3 % (1.9). The
+#   most-selected module of a stage-3 trial is the other side's in 2.7 % of trials (6.0 % with the
+#   window kept, 18.7 % by step); the side's own module succeeds 65.8 % of the time. By step the
+#   gate kept the previous trial's module into the next: the first three transitions of a trial
+#   are predicted alike by both modules (the own one better in 40-63 % of them, seeds 0-3), so
+#   38-57 % of stage-3 trials started on the other side's module. Soft selection (MOSAIC: act on
+#   the responsibility-mixed Q, train every module by its responsibility; --set
+#   algo.learners.passer_0.selection=soft --set algo.learners.passer_0.learn_by=step) scores
+#   56.3 % (2.3). By step, clearing the window at each episode start, or a window of 3 or 10, did
+#   not help (with spawn_lock 1500: 49.3, 51.3, 42.4 against 50.3 %).
 experiment: multi_schedule
 seed: 0
 trials: 750
@@ -81,6 +89,8 @@ algo:
       epsilon_halflife: 3000
       hold: 30
       learn_by: episode         # (see above)
+      act_on: mixture           # (see above)
+      clear_window_each_episode: true
       # §2.4: the ball's centroid on the normal image (u: 4 bins + not seen; v: 3 bins), the angle
       # between the ball and the interceptor (5), the angles between the ball and the receivers
       # (4 each), all from the omni camera: 6*3*5*4*4 = 1440 states.

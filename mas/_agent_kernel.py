@@ -14,7 +14,8 @@ the reference and the general path (soft selection); tests check that both agree
 Arguments: ``mods`` is a tuple with one tuple per module, ``LearningModule.arrays()`` (the layout of
 ``mas._sweep``); ``n_ents`` their entry counts (updated in place); the window is
 ``mas.selection.ReliabilityWindow``'s ring buffers; ``consts`` = (min_visits, log(spawn_threshold),
-min_known, gamma, theta, n_backups, prior / (S + 1), prior, min_experience, 1 if learning by episode else 0).
+min_known, gamma, theta, n_backups, prior / (S + 1), prior, min_experience, 1 if learning by episode else 0,
+1 if acting on the mixture (hard selection) else 0, temperature).
 Learning by episode, a transition the selected module would learn with several modules and no lock is not
 learned but handed back as ``HELD`` (``ModularAgent._train``); ``replay_seq`` marks such rows in ``held``.
 """
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from mas import _rng
@@ -136,6 +138,52 @@ def act_one(F, s, A, e, st):
     if ties == 1:
         return best
     return nth_best(F, s, A, _rng.integers(st, ties))
+
+
+@njit(cache=True)
+def act_mixture(mods, allowed, wll, wpos, s, A, e, st, temperature):
+    """``ModularAgent.act`` with ``act_on="mixture"``: explores as ``act_one``; else greedy (ties as
+    ``act_one``) on the Q rows of the modules ``allowed`` weighted by ``mas.selection.mixture_weights`` of
+    their window scores, in the same order (the modules with weight 0 left out)."""
+    if e > 0 and _rng.random(st) < e:
+        return _rng.integers(st, A)
+    W, length, n = wll.shape[1], wpos[1], allowed.shape[0]
+    first = (wpos[0] - length) % W
+    w = np.empty(n)
+    best = -math.inf
+    for j in range(n):
+        w[j] = _window_sum(wll, allowed[j], first, length, W)
+        if j == 0 or w[j] > best:
+            best = w[j]
+    z = 0.0
+    for j in range(n):
+        w[j] = math.exp((w[j] - best) / temperature)
+        z += w[j]
+    mixed = np.zeros(A)
+    r = s * A
+    for j in range(n):
+        wj = w[j] / z
+        if wj > 0:
+            F = mods[allowed[j]][0]
+            for b in range(A):
+                mixed[b] += wj * F[r + b]
+    v, top = mixed[0], 0
+    for b in range(1, A):
+        if mixed[b] > v:
+            v, top = mixed[b], b
+    ties = 0
+    for b in range(A):
+        if mixed[b] == v:
+            ties += 1
+    if ties == 1:
+        return top
+    k = _rng.integers(st, ties)
+    for b in range(A):
+        if mixed[b] == v:
+            if k == 0:
+                return b
+            k -= 1
+    return -1
 
 
 @njit(cache=True)

@@ -35,6 +35,15 @@ predicts the held sequence best: the gate's hard choice over the whole episode, 
 acting and module assignment go on step by step as before; with one module, or while a new one is
 locked in, it learns step by step.  Episodes then play on tables frozen since the last one ended.
 
+Acting on the mixture (``act_on="mixture"``; hard selection).  Early in an episode the window cannot yet
+tell the modules apart (or, kept from the previous episode, tells the previous situation), and the
+selected module's greedy action is the one for its own situation.  With ``"mixture"`` the action is
+greedy on the Q of the modules the gate may pick, weighted by the responsibilities softmax(window score /
+``temperature``): with temperature 1 the posterior over which module's situation this is, so an action
+chosen under doubt is good in both (QMDP's rule), and once the evidence is in it is the best module's.
+Selection itself (what ``selected``, learning and module assignment go by) stays hard; a newly assigned
+module that is locked in acts alone.  Soft selection always acts on the mixture.
+
 ``restrict`` limits which modules the gate may pick (Table 1: a player fixed to LM0, LM1 or both);
 ``learning = False`` keeps selection running but freezes the tables (evaluation);
 ``assign_modules = False`` keeps learning but leaves module assignment to someone else: a rollout
@@ -61,7 +70,7 @@ from mas.forward_model import Transition
 from mas.matching import match_modules
 from mas.module import LearningModule
 from mas.planner import greedy_index
-from mas.selection import ReliabilityWindow, choose, score_transition
+from mas.selection import ReliabilityWindow, choose, mixture_weights, score_transition
 
 def exploration_rate(epsilon: float, epsilon_min: float | None, halflife: float, n: float) -> float:
     """The exploration rate of a module of experience ``n`` (transitions learned): epsilon_min +
@@ -96,14 +105,16 @@ class ModularAgent:
                  selection: str = "hard", temperature: float = 1.0, spawn_threshold: float = 0.1,
                  patience: int = 10, min_experience: float = 100.0, min_visits: float = 2.0,
                  spawn_lock: int | None = None, soft_min_weight: float = 0.01, patience_window: int | None = None,
-                 learn_by: str = "step", **module_kwargs):
+                 learn_by: str = "step", act_on: str = "selected", **module_kwargs):
         if selection not in ("hard", "soft"):
             raise ValueError(f"selection must be 'hard' or 'soft', got {selection!r}")
         if learn_by not in ("step", "episode"):
             raise ValueError(f"learn_by must be 'step' or 'episode', got {learn_by!r}")
         if learn_by == "episode" and selection != "hard":
             raise ValueError("learn_by='episode' needs hard selection (soft selection trains every module)")
-        self.learn_by = learn_by
+        if act_on not in ("selected", "mixture"):
+            raise ValueError(f"act_on must be 'selected' or 'mixture', got {act_on!r}")
+        self.learn_by, self.act_on = learn_by, act_on
         if max_modules < 1 or patience < 1 or not temperature > 0 or not 0 < spawn_threshold < 1:
             raise ValueError("need max_modules >= 1, patience >= 1, temperature > 0, 0 < spawn_threshold < 1")
         self.n_states, self.n_actions = int(n_states), int(n_actions)
@@ -121,7 +132,8 @@ class ModularAgent:
                             patience=self.patience, patience_window=self.patience_window,
                             min_experience=self.min_experience,
                             min_visits=self.min_visits, spawn_lock=self.spawn_lock,
-                            soft_min_weight=self.soft_min_weight, learn_by=learn_by, **self.module_kwargs)
+                            soft_min_weight=self.soft_min_weight, learn_by=learn_by, act_on=act_on,
+                            **self.module_kwargs)
         self._log_threshold = math.log(self.spawn_threshold)
         self._min_known = (int(window) + 1) // 2
         self.modules: list[LearningModule] = [self._new_module()]
@@ -142,7 +154,8 @@ class ModularAgent:
         gamma, theta, n_backups, prior = first.params()
         self._consts = np.array([self.min_visits, self._log_threshold, self._min_known, gamma, theta, n_backups,
                                  first.model._prior_each, prior, self.min_experience,
-                                 1.0 if learn_by == "episode" else 0.0])
+                                 1.0 if learn_by == "episode" else 0.0,
+                                 1.0 if act_on == "mixture" and selection == "hard" else 0.0, self.temperature])
         self._n_ents = np.zeros(self.max_modules, dtype=np.int64)   # scratch of the compiled step
         self._totals = np.zeros(self.max_modules)
         self._backups = np.zeros(self.max_modules, dtype=np.int64)
@@ -184,13 +197,17 @@ class ModularAgent:
 
     # -------------------------------------------------------------- acting
     def act(self, s: int, epsilon: float = 0.0, rng=None) -> int:
-        """Epsilon-greedy action of the selected module (soft: on the responsibility-mixed Q)."""
+        """Epsilon-greedy action of the selected module, or on the responsibility-mixed Q (soft selection,
+        or ``act_on="mixture"``; not while a new module is locked in)."""
         s = check_index(s, self.n_states, "s")
         if epsilon > 0 and rng.random() < epsilon:
             return int(rng.integers(self.n_actions))
+        resp = self.resp
         if self.selection == "hard" or self.lock > 0:
-            return self.modules[self.selected].planner.greedy(s, rng)
-        rows = [(w, m.planner.q_values(s)) for w, m in zip(self.resp, self.modules) if w > 0]
+            if self.act_on == "selected" or self.lock > 0 or len(self.modules) == 1:
+                return self.modules[self.selected].planner.greedy(s, rng)
+            resp = mixture_weights(self._window.scores(), self._candidates(), self.temperature)
+        rows = [(w, m.planner.q_values(s)) for w, m in zip(resp, self.modules) if w > 0]
         if len(rows) == 1:
             return greedy_index(rows[0][1], rng)
         mixed = [sum(w * row[a] for w, row in rows) for a in range(self.n_actions)]

@@ -12,8 +12,9 @@ and, when the held transition (state, action, summed reward, duration) ends in s
 2. logs it with its prediction error in ``rows`` (s, a, r, s2 (-1 terminal), tau, done, error, held: 1 when
    learning by episode held it, which ``close`` and ``resolve`` hand to the agent in order) and counts the
    selected module;
-3. unless ``ended`` or ``done``: picks the next action epsilon-greedily at the exploration rate of the
-   selected module's experience, drawing from the PCG64 state ``rng_state`` (``mas._rng``), and starts
+3. unless ``ended`` or ``done``: picks the next action epsilon-greedily (on the selected module's Q, or on
+   the responsibility-mixed Q: ``act_on="mixture"``) at the exploration rate of the selected module's
+   experience, drawing from the PCG64 state ``rng_state`` (``mas._rng``), and starts
    holding it.
 
 It returns ``KEEP`` while the action is held, else the next action (-1 after the last transition), or a
@@ -32,7 +33,7 @@ from functools import partial
 import numpy as np
 from numba import njit
 
-from mas._agent_kernel import HELD, PYTHON, TRAINED, _step, _window_sum, act_one, exploration_rate
+from mas._agent_kernel import HELD, PYTHON, TRAINED, _step, _window_sum, act_mixture, act_one, exploration_rate
 from mas._packed import Packed, b1_2, f8_1, f8_2, f8_3, i8_1, i8_2, u8_1
 from mas._rng import ArrayRNG
 from mas.forward_model import Transition
@@ -106,7 +107,11 @@ def _decide(mods, wt, wll, wknown, wpos, allowed, consts, ints, floats, rows, ho
     _count_use(ints, M, selected)
     action = -1
     if act and not done:
-        action = act_one(mods[selected][0], s2, A, exploration_rate(explore, totals[selected]), st)
+        e = exploration_rate(explore, totals[selected])
+        if consts[10] != 0.0 and K > 1 and lock == 0:
+            action = act_mixture(mods, allowed, wll, wpos, s2, A, e, st, consts[11])
+        else:
+            action = act_one(mods[selected][0], s2, A, e, st)
         _start_hold(hold_i, hold_f, s2, action)
     if n + 1 == rows.shape[0]:
         ints[NEXT] = action
@@ -281,21 +286,34 @@ def _summarize(wll, wpos, ints, K, M, reliability, rows):
 
 
 @njit(cache=True)
-def _act(ctx, s):
-    """The first action of an episode, or after a step Python finished, at state s, held from s."""
-    selected = i8_1(ctx, INTS)[SELECTED]
+def _act(ctx, s, K):
+    """The first action of an episode, or after a step Python finished, at state s, held from s (K modules)."""
+    ints, consts = i8_1(ctx, INTS), f8_1(ctx, CONSTS)
+    selected = ints[SELECTED]
     j = FIRST_MODULE + PER_MODULE * selected
-    action = act_one(f8_1(ctx, j), s, f8_3(ctx, j + 6).shape[2],
-                     exploration_rate(f8_1(ctx, EXPLORE), f8_1(ctx, FLOATS)[selected]), u8_1(ctx, RNG))
+    A = f8_3(ctx, j + 6).shape[2]
+    e, st = exploration_rate(f8_1(ctx, EXPLORE), f8_1(ctx, FLOATS)[selected]), u8_1(ctx, RNG)
+    if consts[10] != 0.0 and K > 1 and ints[LOCK] == 0:      # acting on the mixture (one tuple size each)
+        allowed, wll, wpos, temperature = i8_1(ctx, ALLOWED), f8_2(ctx, WLL), i8_1(ctx, WPOS), consts[11]
+        if K == 2:
+            action = act_mixture((_module(ctx, 0), _module(ctx, 1)), allowed, wll, wpos, s, A, e, st, temperature)
+        elif K == 3:
+            action = act_mixture((_module(ctx, 0), _module(ctx, 1), _module(ctx, 2)), allowed, wll, wpos, s, A, e,
+                                 st, temperature)
+        else:
+            action = act_mixture((_module(ctx, 0), _module(ctx, 1), _module(ctx, 2), _module(ctx, 3)), allowed, wll,
+                                 wpos, s, A, e, st, temperature)
+    else:
+        action = act_one(f8_1(ctx, j), s, A, e, st)
     _start_hold(i8_1(ctx, HOLD_I), f8_1(ctx, HOLD_F), s, action)
     return action
 
 
 @njit(cache=True)
-def _open_act(ctx, s):
+def _open_act(ctx, s, K):
     """An episode's first action (``_act``), the Holder's steps per action cleared first."""
     i8_1(ctx, HOLD_I)[COUNTS:] = 0
-    return _act(ctx, s)
+    return _act(ctx, s, K)
 
 
 class Play:
@@ -331,7 +349,7 @@ class Play:
         if self.compiled:
             self._load(fresh=True)
         if self.compiled:             # (unless _load found more modules than kernels)
-            return int(_open_act(self._packed.ctx, state))
+            return int(_open_act(self._packed.ctx, state, len(self.agent.modules)))
         self.ints[:] = 0
         self.holder.clear_counts()
         return self._first_action(state)
@@ -406,7 +424,7 @@ class Play:
 
     def _first_action(self, state: int) -> int:
         if self.compiled:
-            return int(_act(self._packed.ctx, state))
+            return int(_act(self._packed.ctx, state, len(self.agent.modules)))
         action = self.agent.act(state, self._rate(), ArrayRNG(self.rng_state))
         self.holder.start(state, action)
         return action

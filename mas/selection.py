@@ -10,7 +10,7 @@ re-evaluation of the window.
   current module, which avoids flicker);
 * soft selection (MOSAIC-style, Doya et al. 2000): responsibilities softmax(score / temperature).
   With temperature 1 this is the Bayesian posterior over "which module generated the window"
-  under a uniform prior.
+  under a uniform prior. Hard selection may act on them too (``ModularAgent``'s ``act_on``).
 
 Each entry also records whether the module *knew* (s,a) (visited >= ``min_visits`` times); the
 assignment rule in ``mas.modular_agent`` judges fit on known entries only, so novelty (an
@@ -138,12 +138,21 @@ def choose(scores: list[float], allowed: list[int], current: int, mode: str,
         selected = current
     else:
         selected = next(k for k in allowed if scores[k] >= best_score)
-    resp = [0.0] * len(scores)
     if mode == "hard":
+        resp = [0.0] * len(scores)
         resp[selected] = 1.0
         return selected, resp
+    return selected, mixture_weights(scores, allowed, temperature)
+
+
+def mixture_weights(scores: list[float], allowed: list[int], temperature: float) -> list[float]:
+    """softmax(score / temperature) over ``allowed`` (sorted), 0 for the others: the responsibilities.
+
+    ``mas._agent_kernel.act_mixture`` computes the same, in the same order."""
+    best_score = max(scores[k] for k in allowed)
+    resp = [0.0] * len(scores)
     weights = {k: math.exp((scores[k] - best_score) / temperature) for k in allowed}
     z = sum(weights.values())
     for k, w in weights.items():
         resp[k] = w / z
-    return selected, resp
+    return resp

@@ -67,6 +67,8 @@ def test_learner_settings_that_contradict_each_other_are_named():
     assert message.startswith("algo.learners.passer_0: Value error, learn_by 'episode' needs selection 'hard'")
     message = error_of(CONFIGS / "pass3on1_multi_schedule.yaml", ["algo.learners.passer_0.learn_by=trial"])
     assert message.startswith("algo.learners.passer_0.learn_by: Input should be 'step' or 'episode'")
+    message = error_of(CONFIGS / "pass3on1_multi_schedule.yaml", ["algo.learners.passer_0.act_on=best"])
+    assert message.startswith("algo.learners.passer_0.act_on: Input should be 'selected' or 'mixture'")
 
 
 def test_unknown_key_in_the_file_is_named(tmp_path):

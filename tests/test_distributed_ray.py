@@ -3,7 +3,6 @@ staleness bound holds, a SIGKILLed worker is restarted and its trials re-run exa
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import threading

@@ -507,3 +507,59 @@ def test_replay_learns_by_episode_as_the_play_loop_does():
         loop.replan(50)
     assert batch.n_modules == loop.n_modules == 2
     assert _modules_state(batch) == _modules_state(loop) and batch._held == loop._held == []
+
+
+def test_acting_on_the_mixture_hedges_under_doubt_and_follows_the_evidence():
+    """``act_on="mixture"``: greedy on the responsibility-weighted Q rows (the compiled act the same, draws
+    included); the selected module's own action with ``"selected"``, while a new module is locked in, and
+    under a restriction to one module."""
+    from mas._agent_kernel import act_mixture
+    from mas._rng import restore, state_of
+    rng = np.random.default_rng(9)
+    left, right = TabularMDP.ring(S, 3, direction=+1, noise=0.05), TabularMDP.ring(S, 3, direction=-1, noise=0.05)
+    agent = ModularAgent(S, 3, max_modules=2, window=WINDOW, patience=PATIENCE, gamma=0.9, min_experience=100,
+                         act_on="mixture")
+    for mdp in (left, right):
+        for t in mdp.transitions(1500, rng):
+            agent.observe(*t)
+    assert agent.n_modules == 2 and agent.lock == 0
+    s = 3
+    agent.modules[0].planner._Q[s] = [1.0, 0.0, 0.6]       # each module's best is the other's worst;
+    agent.modules[1].planner._Q[s] = [0.0, 1.0, 0.6]       # action 2 is good under either
+
+    def compiled(gen=None, e=0.0):
+        st = state_of(gen if gen is not None else np.random.default_rng(0))
+        w = agent._window
+        a = act_mixture(tuple(m.arrays() for m in agent.modules), agent._allowed_or_all(), w._ll, w._pos, s, 3, e,
+                        st, agent.temperature)
+        if gen is not None:
+            restore(st, gen)
+        return int(a)
+
+    agent.new_episode(clear_window=True)                     # no evidence: 1/2 each
+    assert agent.act(s) == compiled() == 2
+    agent._window.push(Transition(0, 0, 0.0, 1, 1.0, False), [(-0.1, True), (-5.0, True)])   # module 0's world
+    assert agent.act(s) == compiled() == 0
+    agent._window.push(Transition(0, 0, 0.0, 1, 1.0, False), [(-9.0, True), (-0.1, True)])
+    assert agent.act(s) == compiled() == 1                   # scores -9.1 / -5.1: module 1's
+    agent.new_episode(clear_window=True)
+    agent._window.push(Transition(0, 0, 0.0, 1, 1.0, False), [(-1.0, True), (-1.3, True)])
+    assert agent.act(s) == compiled() == 2                   # weights 0.57 / 0.43: still the hedge
+    agent.temperature = 0.1
+    assert agent.act(s) == compiled() == 0                   # sharper: module 0's
+    agent.temperature = 1.0
+    agent.restrict([1])
+    assert agent.act(s) == compiled() == 1
+    agent.restrict(None)
+    agent.selected, agent.lock = 1, 5
+    assert agent.act(s) == 1                                 # locked in: the new module acts alone
+    agent.lock, agent.act_on = 0, "selected"
+    assert agent.act(s) == 1 and agent.modules[1].planner.greedy(s) == 1
+    agent.act_on = "mixture"
+    agent.modules[1].planner._Q[s] = [1.0, 0.0, 1.0]          # ties in the mixture: drawn as act_one draws
+    agent.modules[0].planner._Q[s] = [1.0, 0.0, 1.0]
+    for seed in range(6):
+        g1, g2 = np.random.default_rng(seed), np.random.default_rng(seed)
+        assert agent.act(s, 0.3, g1) == compiled(g2, 0.3) and g1.bit_generator.state == g2.bit_generator.state
+    with pytest.raises(ValueError, match="act_on"):
+        ModularAgent(S, 3, act_on="best")

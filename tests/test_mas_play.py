@@ -94,19 +94,21 @@ def fast_episode(play, rng_state, obs, step):
         assert action >= 0
 
 
-def make_agents(selection, learn_by="step"):
+def make_agents(selection, learn_by="step", act_on="selected"):
     kw = dict(max_modules=3, min_experience=150, window=8, patience=6, spawn_lock=40, min_visits=0,
-              spawn_threshold=0.2, gamma=0.8, selection=selection, learn_by=learn_by)
+              spawn_threshold=0.2, gamma=0.8, selection=selection, learn_by=learn_by, act_on=act_on)
     return ModularAgent(S, A, **kw), ModularAgent(S, A, **kw)
 
 
-@pytest.mark.parametrize("selection, compiled, kernels, learn_by", [
-    ("hard", True, 4, "step"), ("hard", True, 1, "step"), ("hard", False, 4, "step"), ("soft", True, 4, "step"),
-    ("hard", True, 4, "episode")])
-def test_play_equals_observe_then_act(selection, compiled, kernels, learn_by, monkeypatch):
+@pytest.mark.parametrize("selection, compiled, kernels, learn_by, act_on", [
+    ("hard", True, 4, "step", "selected"), ("hard", True, 1, "step", "selected"),
+    ("hard", False, 4, "step", "selected"), ("soft", True, 4, "step", "selected"),
+    ("hard", True, 4, "episode", "selected"), ("hard", True, 4, "episode", "mixture"),
+    ("hard", True, 4, "step", "mixture"), ("hard", True, 1, "episode", "mixture")])
+def test_play_equals_observe_then_act(selection, compiled, kernels, learn_by, act_on, monkeypatch):
     """(kernels 1: past one module the Play goes on in Python, from the step that assigned the second.)"""
     monkeypatch.setattr(mas.play, "_STEPS", mas.play._STEPS[:kernels])
-    fast, slow = make_agents(selection, learn_by)
+    fast, slow = make_agents(selection, learn_by, act_on)
     fast.compiled = compiled
     disc = discretizer()
     play = Play(fast, Holder(disc, A, HOLD), exploration(0.3, 0.05, 300.0), np.zeros(6, dtype=np.uint64),
@@ -127,7 +129,7 @@ def test_play_equals_observe_then_act(selection, compiled, kernels, learn_by, mo
         if episode == 150:
             play.explore[:] = exploration(0.5)                   # a fixed rate (evaluation-like)
         for agent in (fast, slow):
-            agent.new_episode()
+            agent.new_episode(clear_window=act_on == "mixture" and episode % 2 == 0)   # (an empty window too)
         explore = play.explore.copy()
         want, observed, used, errors = reference_episode(slow, disc, gen_slow, explore,
                                                          *scripted_episode(dynamics, episode, 40))

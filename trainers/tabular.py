@@ -86,6 +86,12 @@ class LearnerConfig(StrictModel):
                                                  "'episode', with several modules, the one whose model best "
                                                  "predicts the whole episode, at its end (hard selection; "
                                                  "see mas.modular_agent).")
+    act_on: Literal["selected", "mixture"] = Field("selected", description="Hard selection: act greedily on "
+                                                   "the selected module's Q ('selected', the paper's) or on "
+                                                   "the Q of the modules weighted by their responsibilities, "
+                                                   "softmax(window score / temperature) ('mixture': under "
+                                                   "doubt, an action good in either situation; see "
+                                                   "mas.modular_agent). Soft selection acts on the mixture.")
     clear_window_each_episode: bool = Field(False, description="Forget the gate window at each episode "
                                             "start (judge each episode afresh).")
 
@@ -103,7 +109,7 @@ class LearnerConfig(StrictModel):
                     temperature=self.temperature, spawn_threshold=self.spawn_threshold, patience=self.patience,
                     patience_window=self.patience_window,
                     min_experience=self.min_experience, min_visits=self.min_visits, spawn_lock=self.spawn_lock,
-                    learn_by=self.learn_by,
+                    learn_by=self.learn_by, act_on=self.act_on,
                     gamma=self.gamma,
                     prior=self.prior, q_init=self.q_init, n_backups=self.n_backups)
 
