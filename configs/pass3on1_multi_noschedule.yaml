@@ -43,10 +43,10 @@
 #   window scores: the posterior over the two sides), so until the trial shows its side it hedges
 #   between them (mas.modular_agent). With the window kept from the previous trial and the selected
 #   module acting, that trial's module played the first steps: in stage 3 of multi + schedule a
-#   trial after one of the other side succeeded 52.8 % of the time, after one of the same side
-#   65.9 % (20 seeds); with both settings 64.6 and 64.8 %. Either alone did not do it (seeds 0-5:
-#   clearing only 60.4 %, mixing only 58.5 %, neither 58.1 %). With one module neither changes
-#   what is learned or done.
+#   trial after one of the other side succeeded 52.7 % of the time, after one of the same side
+#   66.1 % (20 seeds, fig7.md); with both settings 64.5 and 65.1 %. Either alone did not do it
+#   (seeds 0-5: clearing only 60.4 %, mixing only 58.5 %, neither 58.1 %). With one module
+#   neither changes what is learned or done.
 # - selection hard (the schema default, the paper's: the best-predicting module acts and learns).
 #   Without the schedule a second module is assigned in 6 of 20 seeds (at trials 152-194, once
 #   the first has learned 4000 transitions of both sides), and it becomes one side's module in 1

@@ -56,6 +56,8 @@ def test_fig7_module_choice_against_the_side_on_hand_made_records():
     st = selection_stats(early + stage3, len(early))
     assert st["own_module"] == {"left": 1, "right": 0} and st["specialised"]
     assert st["own_share"] == 6 / 8 and st["success_own"] == 5 / 6 and st["success_other"] == 0.5
+    # after L L L L R R R: same side L L L, R R R (4 of 6 succeed), other side R (1 of 1)
+    assert st["success_after_same"] == 4 / 6 and st["success_after_other"] == 1.0
     # one module for both sides (a tie goes to the lower index): not specialised
     st = selection_stats([rec("left", 0, "failure"), rec("left", 1, "success"), rec("right", 0, "success")], 0)
     assert st["own_module"] == {"left": 0, "right": 0} and not st["specialised"] and st["own_share"] == 2 / 3

@@ -22,7 +22,10 @@ transitions selected most; a side's own module is the module most of that side's
 played. ``own_share``: the share of stage-3 trials played by their side's own module;
 ``specialised``: whether the two sides' own modules differ; ``success_own`` / ``success_other``: the
 success rate of the trials played by their side's own module / by another one (None without such
-trials). A monolithic learner has own share 1 and is not specialised.
+trials); ``success_after_same`` / ``success_after_other``: the success rate of the stage-3 trials that
+follow one of the same side / of the other (the side is random in stage 3, so a gap between them is what
+the previous trial leaves behind, e.g. a gate still on its module). A monolithic learner has own share 1
+and is not specialised.
 
 ``assigned_at`` (per seed, :func:`assignment_trials`): the trials in which each module after the first
 was assigned; ``fig7.md`` counts the seeds that assigned one before the first side switch (the module
@@ -84,9 +87,13 @@ def selection_stats(recs: list[dict], start: int, agent: str = "passer_0") -> di
         own[side] = max(sorted(set(modules)), key=modules.count)   # ties to the lower module index
     hits = [ok for side, m, ok in trials if m == own[side]]
     misses = [ok for side, m, ok in trials if m != own[side]]
+    after = {True: [], False: []}          # by whether the trial before was of the same side
+    for (side_before, _, _), (side, _, ok) in zip(trials, trials[1:]):
+        after[side == side_before].append(ok)
     rate = lambda xs: sum(xs) / len(xs) if xs else None  # noqa: E731
     return {"own_module": own, "own_share": len(hits) / len(trials), "specialised": len(set(own.values())) > 1,
-            "success_own": rate(hits), "success_other": rate(misses)}
+            "success_own": rate(hits), "success_other": rate(misses),
+            "success_after_same": rate(after[True]), "success_after_other": rate(after[False])}
 
 
 def _mean_selection(per_seed: list) -> dict | None:
@@ -96,7 +103,9 @@ def _mean_selection(per_seed: list) -> dict | None:
     mean = lambda k: (float(np.mean([s[k] for s in seeds if s[k] is not None]))  # noqa: E731
                       if any(s[k] is not None for s in seeds) else None)
     return {"own_share": mean("own_share"), "specialised_seeds": sum(s["specialised"] for s in seeds),
-            "success_own": mean("success_own"), "success_other": mean("success_other"), "per_seed": per_seed}
+            "success_own": mean("success_own"), "success_other": mean("success_other"),
+            "success_after_same": mean("success_after_same"), "success_after_other": mean("success_after_other"),
+            "per_seed": per_seed}
 
 
 def run(out: Path, *, seeds: int, workers: int | None, overrides: list[str]) -> dict:
@@ -195,12 +204,14 @@ def markdown(results: dict) -> str:
     lines += ["", "Module choice in stage 3 against the interceptor's side (mean over seeds, %; a trial's "
               "module: the one it selected most; a side's own module: the one most of its trials played):", "",
               "| configuration | trials on the side's own module | seeds whose sides have different modules | "
-              "success on the own module | success on another |", "|---|---|---|---|---|"]
+              "success on the own module | success on another | success after a trial of the same side | "
+              "after one of the other side |", "|---|---|---|---|---|---|---|"]
     for n, data in results["configs"].items():
         sel = data.get("stage3_selection")
         if sel is not None:
             lines.append(f"| {LABELS[n]} | {pct(sel['own_share'])} | {sel['specialised_seeds']} of "
-                         f"{len(data['seeds'])} | {pct(sel['success_own'])} | {pct(sel['success_other'])} |")
+                         f"{len(data['seeds'])} | {pct(sel['success_own'])} | {pct(sel['success_other'])} | "
+                         f"{pct(sel['success_after_same'])} | {pct(sel['success_after_other'])} |")
     lines += ["", "Module assignment (trials in which a second module was assigned, per seed):", ""]
     for n, data in results["configs"].items():
         if n.startswith("multi"):
