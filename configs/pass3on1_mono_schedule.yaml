@@ -43,10 +43,12 @@
 #   window scores: the posterior over the two sides), so until the trial shows its side it hedges
 #   between them (mas.modular_agent). With the window kept from the previous trial and the selected
 #   module acting, that trial's module played the first steps: in stage 3 of multi + schedule a
-#   trial after one of the other side succeeded 52.7 % of the time, after one of the same side
-#   66.1 % (20 seeds, fig7.md); with both settings 64.5 and 65.1 %. Either alone did not do it
-#   (seeds 0-5: clearing only 60.4 %, mixing only 58.5 %, neither 58.1 %). With one module
-#   neither changes what is learned or done.
+#   trial after one of the other side succeeded 53.2 % of the time, after one of the same side
+#   66.4 % (seeds 0-39, fig7.md); with both settings 62.6 and 62.7 %. Stage 3 rose from 59.6 to
+#   62.6 % (paired standard error 1.8; +5.6 over seeds 0-19, +0.5 over seeds 20-39); the end of
+#   stage 2 fell from 54.9 to 48.7 % (hedging on the left side's trials too). Either setting
+#   alone did less (seeds 0-5: clearing only 60.4 %, mixing only 58.5 %, neither 58.1 %, both
+#   63.7 %). With one module neither changes what is learned or done.
 experiment: mono_schedule
 seed: 0
 trials: 750
@@ -77,7 +79,7 @@ algo:
       hold: 30
       learn_by: episode         # (see above)
       act_on: mixture           # (see above)
-      clear_window_each_episode: true
+      clear_window_each_episode: true   # (see above)
       # §2.4: the ball's centroid on the normal image (u: 4 bins + not seen; v: 3 bins), the angle
       # between the ball and the interceptor (5), the angles between the ball and the receivers
       # (4 each), all from the omni camera: 6*3*5*4*4 = 1440 states.

@@ -43,16 +43,20 @@
 #   window scores: the posterior over the two sides), so until the trial shows its side it hedges
 #   between them (mas.modular_agent). With the window kept from the previous trial and the selected
 #   module acting, that trial's module played the first steps: in stage 3 of multi + schedule a
-#   trial after one of the other side succeeded 52.7 % of the time, after one of the same side
-#   66.1 % (20 seeds, fig7.md); with both settings 64.5 and 65.1 %. Either alone did not do it
-#   (seeds 0-5: clearing only 60.4 %, mixing only 58.5 %, neither 58.1 %). With one module
-#   neither changes what is learned or done.
+#   trial after one of the other side succeeded 53.2 % of the time, after one of the same side
+#   66.4 % (seeds 0-39, fig7.md); with both settings 62.6 and 62.7 %. Stage 3 rose from 59.6 to
+#   62.6 % (paired standard error 1.8; +5.6 over seeds 0-19, +0.5 over seeds 20-39); the end of
+#   stage 2 fell from 54.9 to 48.7 % (hedging on the left side's trials too). Either setting
+#   alone did less (seeds 0-5: clearing only 60.4 %, mixing only 58.5 %, neither 58.1 %, both
+#   63.7 %). With one module neither changes what is learned or done.
 # - selection hard (the schema default, the paper's: the best-predicting module is selected; it
-#   learns, and without act_on mixture it acts). Seeds 0-19, stage 3 (mas reproduce fig7 --seeds
-#   20): 64.7 % (standard error 2.0) against mono + schedule's 48.5 % (3.2); by episode with the
-#   window kept and the selected module acting 59.1 % (1.6), by step 52.3 % (1.9). The
-#   most-selected module of a stage-3 trial is the other side's in 2.7 % of trials (6.0 % with the
-#   window kept, 18.7 % by step); the side's own module succeeds 65.8 % of the time. By step the
+#   learns, and without act_on mixture it acts). Seeds 0-39, stage 3 (mas reproduce fig7 --seeds
+#   40): 62.6 % (standard error 1.6) against mono + schedule's 52.6 % (2.4): +10.0, short of the
+#   +15 asked; seeds 0-19 gave +16.2 (mono 48.5 %), seeds 20-39 +3.8 (mono 56.7 %). By episode
+#   with the window kept and the selected module acting 59.6 % (1.3); by step 52.3 % (1.9, seeds
+#   0-19). The most-selected module of a stage-3 trial is the other side's in 3.4 % of trials
+#   (6.7 % with the window kept, 18.7 % by step); the side's own module succeeds 63.7 % of the
+#   time. By step the
 #   gate kept the previous trial's module into the next: the first three transitions of a trial
 #   are predicted alike by both modules (the own one better in 40-63 % of them, seeds 0-3), so
 #   38-57 % of stage-3 trials started on the other side's module. Soft selection (MOSAIC: act on
@@ -90,7 +94,7 @@ algo:
       hold: 30
       learn_by: episode         # (see above)
       act_on: mixture           # (see above)
-      clear_window_each_episode: true
+      clear_window_each_episode: true   # (see above)
       # §2.4: the ball's centroid on the normal image (u: 4 bins + not seen; v: 3 bins), the angle
       # between the ball and the interceptor (5), the angles between the ball and the receivers
       # (4 each), all from the omni camera: 6*3*5*4*4 = 1440 states.

@@ -51,7 +51,9 @@ class LearnerConfig(StrictModel):
     max_modules: int = Field(1, ge=1, description="Upper bound on learning modules; 1 = monolithic.")
     window: int = Field(10, ge=1, description="Transitions over which the gate compares module predictions.")
     selection: Literal["hard", "soft"] = Field("hard", description="hard: best module; soft: MOSAIC mix.")
-    temperature: float = Field(1.0, gt=0, description="Soft selection temperature.")
+    temperature: float = Field(1.0, gt=0, description="Temperature of the responsibilities, softmax(window "
+                               "score / temperature), of soft selection and of act_on 'mixture' (1: the "
+                               "posterior over the modules).")
     spawn_threshold: float = Field(0.1, gt=0, lt=1, description="A transition is unexplained when the best "
                                    "module's geometric-mean window likelihood is below this.")
     patience: int = Field(10, ge=1, description="Unexplained transitions (within patience_window) that "
