@@ -112,8 +112,6 @@ class ModularAgent:
             raise ValueError(f"learn_by must be 'step' or 'episode', got {learn_by!r}")
         if learn_by == "episode" and selection != "hard":
             raise ValueError("learn_by='episode' needs hard selection (soft selection trains every module)")
-        if act_on not in ("selected", "mixture"):
-            raise ValueError(f"act_on must be 'selected' or 'mixture', got {act_on!r}")
         self.learn_by, self.act_on = learn_by, act_on
         if max_modules < 1 or patience < 1 or not temperature > 0 or not 0 < spawn_threshold < 1:
             raise ValueError("need max_modules >= 1, patience >= 1, temperature > 0, 0 < spawn_threshold < 1")
@@ -493,6 +491,33 @@ class ModularAgent:
         """Episode boundary hook: optionally forget the window so the gate judges the new episode afresh."""
         if clear_window:
             self._window.clear()
+
+    # The compiled steps read these two from ``_consts`` (and snapshots from ``_config``): keep them in step.
+    @property
+    def act_on(self) -> str:
+        return self._act_on
+
+    @act_on.setter
+    def act_on(self, value: str) -> None:
+        if value not in ("selected", "mixture"):
+            raise ValueError(f"act_on must be 'selected' or 'mixture', got {value!r}")
+        self._act_on = value
+        if hasattr(self, "_consts"):
+            self._consts[10] = 1.0 if value == "mixture" and self.selection == "hard" else 0.0
+            self._config["act_on"] = value
+
+    @property
+    def temperature(self) -> float:
+        return self._temperature
+
+    @temperature.setter
+    def temperature(self, value: float) -> None:
+        if not value > 0:
+            raise ValueError(f"temperature must be > 0, got {value!r}")
+        self._temperature = float(value)
+        if hasattr(self, "_consts"):
+            self._consts[11] = self._temperature
+            self._config["temperature"] = self._temperature
 
     def buffers(self) -> list:
         """Its modules' large arrays: the memory a worker lends the next version it unpickles

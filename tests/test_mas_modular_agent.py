@@ -531,7 +531,7 @@ def test_acting_on_the_mixture_hedges_under_doubt_and_follows_the_evidence():
         st = state_of(gen if gen is not None else np.random.default_rng(0))
         w = agent._window
         a = act_mixture(tuple(m.arrays() for m in agent.modules), agent._allowed_or_all(), w._ll, w._pos, s, 3, e,
-                        st, agent.temperature)
+                        st, agent._consts[11])                  # (the temperature as the play kernel reads it)
         if gen is not None:
             restore(st, gen)
         return int(a)
