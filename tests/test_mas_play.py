@@ -94,21 +94,23 @@ def fast_episode(play, rng_state, obs, step):
         assert action >= 0
 
 
-def make_agents(selection, learn_by="step", act_on="selected"):
-    kw = dict(max_modules=3, min_experience=150, window=8, patience=6, spawn_lock=40, min_visits=0,
+def make_agents(selection, learn_by="step", act_on="selected", max_modules=3):
+    kw = dict(max_modules=max_modules, min_experience=150, window=8, patience=6, spawn_lock=40, min_visits=0,
               spawn_threshold=0.2, gamma=0.8, selection=selection, learn_by=learn_by, act_on=act_on)
     return ModularAgent(S, A, **kw), ModularAgent(S, A, **kw)
 
 
-@pytest.mark.parametrize("selection, compiled, kernels, learn_by, act_on", [
-    ("hard", True, 4, "step", "selected"), ("hard", True, 1, "step", "selected"),
-    ("hard", False, 4, "step", "selected"), ("soft", True, 4, "step", "selected"),
-    ("hard", True, 4, "episode", "selected"), ("hard", True, 4, "episode", "mixture"),
-    ("hard", True, 4, "step", "mixture"), ("hard", True, 1, "episode", "mixture")])
-def test_play_equals_observe_then_act(selection, compiled, kernels, learn_by, act_on, monkeypatch):
-    """(kernels 1: past one module the Play goes on in Python, from the step that assigned the second.)"""
+@pytest.mark.parametrize("selection, compiled, kernels, learn_by, act_on, regimes", [
+    ("hard", True, 4, "step", "selected", 2), ("hard", True, 1, "step", "selected", 2),
+    ("hard", False, 4, "step", "selected", 2), ("soft", True, 4, "step", "selected", 2),
+    ("hard", True, 4, "episode", "selected", 2), ("hard", True, 4, "episode", "mixture", 2),
+    ("hard", True, 4, "step", "mixture", 2), ("hard", True, 1, "episode", "mixture", 2),
+    ("hard", True, 4, "episode", "mixture", 4)])
+def test_play_equals_observe_then_act(selection, compiled, kernels, learn_by, act_on, regimes, monkeypatch):
+    """(kernels 1: past one module the Play goes on in Python, from the step that assigned the second;
+    regimes 4: four dynamics in turn, up to four modules, for the kernels of three and four.)"""
     monkeypatch.setattr(mas.play, "_STEPS", mas.play._STEPS[:kernels])
-    fast, slow = make_agents(selection, learn_by, act_on)
+    fast, slow = make_agents(selection, learn_by, act_on, max_modules=regimes + 1 if regimes > 2 else 3)
     fast.compiled = compiled
     disc = discretizer()
     play = Play(fast, Holder(disc, A, HOLD), exploration(0.3, 0.05, 300.0), np.zeros(6, dtype=np.uint64),
@@ -116,9 +118,12 @@ def test_play_equals_observe_then_act(selection, compiled, kernels, learn_by, ac
     gen_fast, gen_slow = np.random.default_rng(11), np.random.default_rng(11)
     left = TabularMDP.ring(S, A, direction=+1, noise=0.2, p_done=0.03)
     right = TabularMDP.ring(S, A, direction=-1, noise=0.2, p_done=0.03)
+    far = [TabularMDP.ring(S, A, direction=d, noise=0.2, p_done=0.03) for d in (+1, -1, +4, -4)]
     resolved = 0
     for episode in range(160):
         dynamics = left if episode < 60 or 110 <= episode < 130 else right
+        if regimes == 4:
+            dynamics = far[min(episode // 30, 3)] if episode < 130 else far[episode % 4]
         if episode == 130:
             for agent in (fast, slow):
                 agent.learning = False
@@ -162,6 +167,8 @@ def test_play_equals_observe_then_act(selection, compiled, kernels, learn_by, ac
                 agent.end_episode()
                 agent.replan(50)
     assert fast.n_modules >= 2 and fast.spawn_steps
+    if regimes == 4:
+        assert fast.n_modules >= 4, fast.n_modules
     if selection == "hard" and compiled:
         assert resolved > 10                                     # Python finished assignment and growth steps
         assert play.compiled == (fast.n_modules <= kernels)
