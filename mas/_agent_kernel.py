@@ -142,9 +142,9 @@ def act_one(F, s, A, e, st):
 
 @njit(cache=True)
 def act_mixture(mods, allowed, wll, wpos, s, A, e, st, temperature):
-    """``ModularAgent.act`` with ``act_on="mixture"``: explores as ``act_one``; else greedy (ties as
-    ``act_one``) on the Q rows of the modules ``allowed`` weighted by ``mas.selection.mixture_weights`` of
-    their window scores, in the same order (the modules with weight 0 left out)."""
+    """``ModularAgent.act`` with ``act_on="mixture"``: explores as ``act_one``; else ``act_one``'s greedy
+    choice on the Q rows of the modules ``allowed`` weighted by ``mas.selection.mixture_weights`` of their
+    window scores, in the same order (the modules with weight 0 left out)."""
     if e > 0 and _rng.random(st) < e:
         return _rng.integers(st, A)
     W, length, n = wll.shape[1], wpos[1], allowed.shape[0]
@@ -167,23 +167,7 @@ def act_mixture(mods, allowed, wll, wpos, s, A, e, st, temperature):
             F = mods[allowed[j]][0]
             for b in range(A):
                 mixed[b] += wj * F[r + b]
-    v, top = mixed[0], 0
-    for b in range(1, A):
-        if mixed[b] > v:
-            v, top = mixed[b], b
-    ties = 0
-    for b in range(A):
-        if mixed[b] == v:
-            ties += 1
-    if ties == 1:
-        return top
-    k = _rng.integers(st, ties)
-    for b in range(A):
-        if mixed[b] == v:
-            if k == 0:
-                return b
-            k -= 1
-    return -1
+    return act_one(mixed, 0, A, 0.0, st)   # (explored above: no second draw)
 
 
 @njit(cache=True)

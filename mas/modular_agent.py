@@ -92,6 +92,15 @@ def exploration(epsilon: float, epsilon_min: float | None = None, halflife: floa
     return out
 
 
+def _rows(transitions) -> list[list]:
+    """Transitions as snapshot rows [s, a, r, s2, tau, done (0/1)]."""
+    return [[t[0], t[1], t[2], t[3], t[4], int(t[5])] for t in transitions]
+
+
+def _transitions(rows) -> list[Transition]:
+    return [Transition(int(s), int(a), float(r), int(s2), float(tau), bool(d)) for s, a, r, s2, tau, d in rows]
+
+
 _STATE = ("selected", "allowed", "learning", "streak", "lock", "steps", "spawn_steps",
           "last_prediction_error", "resp")
 
@@ -459,8 +468,7 @@ class ModularAgent:
 
     def _hold_rows(self, rows: np.ndarray) -> None:
         """Hold checked rows (s, a, r, s2 (-1 terminal), tau, done) that a compiled step held, in order."""
-        self._held += [Transition(int(s), int(a), r, int(s2), tau, bool(done))
-                       for s, a, r, s2, tau, done in rows.tolist()]
+        self._held += _transitions(rows.tolist())
 
     def end_episode(self) -> int | None:
         """``learn_by="episode"``: the transitions held this episode go to the module, among those the gate
@@ -533,8 +541,7 @@ class ModularAgent:
         return {"kind": self.KIND, "n_states": self.n_states, "n_actions": self.n_actions,
                 "config": dict(self._config), "modules": [m.export() for m in self.modules],
                 "window": self._window.export(), "state": state,
-                "pending": [[t[0], t[1], t[2], t[3], t[4], int(t[5])] for t in self._pending],
-                "held": [[t[0], t[1], t[2], t[3], t[4], int(t[5])] for t in self._held]}
+                "pending": _rows(self._pending), "held": _rows(self._held)}
 
     @classmethod
     def from_snapshot(cls, snapshot: dict) -> "ModularAgent":
@@ -547,10 +554,8 @@ class ModularAgent:
         # snapshots from before patience_window: the unexplained steps were the current streak
         agent._unexplained = [int(k) for k in snap["state"].get(
             "unexplained", range(agent.steps - agent.streak, agent.steps))]
-        agent._pending = [Transition(int(s), int(a), float(r), int(s2), float(tau), bool(d))
-                          for s, a, r, s2, tau, d in snap["pending"]]
-        agent._held = [Transition(int(s), int(a), float(r), int(s2), float(tau), bool(d))
-                       for s, a, r, s2, tau, d in snap.get("held", [])]   # (absent before learn_by)
+        agent._pending = _transitions(snap["pending"])
+        agent._held = _transitions(snap.get("held", []))   # (absent before learn_by)
         if not len(agent._window.scores()) == len(agent.modules) == len(agent.resp):
             raise ValueError(f"{cls.KIND} snapshot: window, modules and responsibilities disagree in size")
         if len(agent.modules) > agent.max_modules:
