@@ -97,3 +97,33 @@ def test_side_bounds_block_rates_and_run(capsys):
     for label in ("right", "left", "both"):
         assert f"  {label} " in out
     assert "1-3" in out and "4-5" in out
+
+
+# A stage of 15 trials in which seed 1 assigns its second module to the left side before stage 3.
+ORACLE_TINY = ["trials=45", "game.options.schedule_stage=15", "algo.learners.passer_0.min_experience=200",
+               "algo.learners.passer_0.spawn_lock=60"]
+
+
+def test_gate_oracle_replays_the_plain_stage_3_and_its_oracles_do_what_they_say(tmp_path, capsys):
+    """The ``gate`` mode, played from the end-of-stage-2 snapshot, is the plain run's stage 3; the learning
+    oracle assigns every trial to the side's own module, the acting oracle restricts the gate to it; the
+    timeline's Python replay equals the compiled one (``run_seed`` raises otherwise)."""
+    from trainers.reproduce.common import outcomes, train_one
+
+    gate_oracle = _benchmark_module("gate_oracle")
+    out = gate_oracle.run_seed(1, True, ORACLE_TINY)
+    assert out["modules"] == 2 and out["separate"]
+    plain = train_one(str(gate_oracle.CONFIG), [*ORACLE_TINY, "logging.tensorboard=false"], 1, str(tmp_path / "run"))
+    assert out["gate"] == [o == "success" for o in outcomes(plain)[30:]]
+    own, sides = out["own"], out["sides"]
+    assert set(own.values()) == {0, 1} and set(sides) == {"right", "left"}
+    for mode in ("learning", "both"):
+        assert out[f"{mode}_assigned"] == [own[side] for side in sides]
+    assert out["acting_selected"] == [own[side] for side in sides]      # the gate, restricted, never left it
+    assert len(out["decisions"]) == 15 and all(0.0 <= w <= 1.0 for d in out["decisions"] for w, _ in d)
+    assert all(d[0][0] == 0.5 for d in out["decisions"])   # each trial starts with an empty window: no evidence
+    main(["bench", "gate_oracle", "--seeds", "2", "--workers", "1", "--timeline",
+          *(arg for kv in ORACLE_TINY for arg in ("--set", kv))])
+    text = capsys.readouterr().out
+    for label in ("gate", "learning", "acting", "both", "decision  1:"):
+        assert label in text

@@ -1,0 +1,174 @@
+"""Fig. 7 stage 3 (issue 3): how much of the stage-3 gap is the gate's, and how much is the information?
+
+In stage 3 the interceptor picks a side at random every trial, and the passer's gate has to find out which
+from the trial's own transitions. This diagnostic trains ``configs/pass3on1_multi_schedule.yaml`` up to
+the end of stage 2, then plays the same stage 3 (same trials, same action stream) once per mode, from
+that one snapshot:
+
+    gate      the configured learner, untouched (its stage 3 is the plain run's, bit for bit)
+    learning  an oracle assigns each trial's transitions to the side's own module at the end of the trial;
+              the gate acts as configured
+    acting    the passer acts on the side's own module alone from the trial's first step (the gate is
+              restricted to it); the gate assigns the trial's transitions as configured
+    both      both of the above
+
+A side's own module is the one the ``gate`` mode's end-of-trial assignment gave most of that side's
+stage-3 trials; a seed whose two sides share a module is left out of the oracle modes. The oracle knows
+the side before the trial starts, which the passer cannot: the interceptor starts facing the ball with
+its bearing spread by the start noise, and its side shows in the passer's state only once it has moved.
+``--timeline`` replays the ``gate`` mode (seeds with a module per side) through the Python path (``ModularAgent.compiled = False``; the
+outcomes are checked equal to the compiled ones) and prints, per decision of a trial, the mean
+responsibility the mixture gives the side's own module and how often the action taken is not that
+module's greedy one: how fast the evidence comes in.
+
+    python benchmarks/gate_oracle.py [--seeds 8] [--workers 2] [--timeline] [--set KEY=VALUE]
+"""
+from __future__ import annotations
+
+import argparse
+import copy
+import sys
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from trainers.reproduce.common import run_parallel  # noqa: E402
+
+CONFIG = ROOT / "configs" / "pass3on1_multi_schedule.yaml"
+MODES = ("gate", "learning", "acting", "both")
+SIDES = ("right", "left")
+DECISIONS = 10   # timeline length
+
+
+def _team(config, env, seed, snapshot=None):
+    from trainers.tabular import TabularTeam
+    team = TabularTeam(env, config.algo.learners, seed)
+    if snapshot is not None:
+        team.load(copy.deepcopy(snapshot[0]))
+        team.set_rng_state(copy.deepcopy(snapshot[1]))
+    return team
+
+
+def _stage3(config, env, seed, snapshot, mode, own, timeline=False):
+    """Play stage 3 from ``snapshot`` in ``mode``; returns (per trial: side, success, the module the trial's
+    transitions went to, the module selected at its end), and with ``timeline`` the per-decision (own
+    responsibility, off own greedy) lists."""
+    from mas.selection import mixture_weights
+    from trainers.tabular import episode_seed
+
+    team = _team(config, env, seed, snapshot)
+    agent = team.agents["passer_0"]
+    stage = int(config.game.options.get("schedule_stage", 250))
+    current, assigned, decisions = {"own": None}, [None, None], []
+    end_episode, act = agent.end_episode, agent.act
+
+    def end():   # the learning oracle: the held transitions go to the side's own module
+        assigned[1] = agent.selected
+        if mode in ("learning", "both"):
+            agent.restrict([current["own"]])
+        elif mode == "acting":
+            agent.restrict(None)
+        assigned[0] = end_episode()
+        if mode != "gate":
+            agent.restrict(None)
+        return assigned[0]
+
+    def traced_act(s, epsilon=0.0, rng=None):
+        weights = mixture_weights(agent._window.scores(), agent._candidates(), agent.temperature)
+        action = act(s, epsilon, rng)
+        q = np.asarray(agent.modules[current["own"]].planner.q_values(s))
+        decisions[-1].append((weights[current["own"]], bool(q[action] < q.max())))
+        return action
+
+    agent.end_episode = end
+    if timeline:
+        agent.compiled, agent.act = False, traced_act
+    trials = []
+    for k in range(2 * stage, config.trials):
+        es = episode_seed(seed, k)
+        env.reset(seed=es, options={"trial": k})   # the side this trial will draw (the reset is seeded)
+        side = env.side
+        current["own"] = own.get(side, 0)
+        if mode in ("acting", "both"):
+            agent.restrict([current["own"]])
+        decisions.append([])
+        stats = team.play_episode(env, es, options={"trial": k})
+        trials.append((side, stats.outcome == "success", *assigned))
+    return trials, decisions
+
+
+def run_seed(seed: int, timeline: bool, overrides: list[str]) -> dict:
+    """Stages 1-2 once, then stage 3 in every mode; a worker-process entry point."""
+    from trainers.config import load_config
+    from trainers.games import make_env
+    from trainers.tabular import episode_seed
+
+    config = load_config(str(CONFIG), ["logging.tensorboard=false", *overrides])
+    env = make_env(config.game)
+    team = _team(config, env, seed)
+    stage = int(config.game.options.get("schedule_stage", 250))
+    for k in range(2 * stage):
+        team.play_episode(env, episode_seed(seed, k), options={"trial": k})
+    snapshot = (team.export(), team.rng_state())
+    out = {"modules": len(team.agents["passer_0"].modules)}
+    gate, _ = _stage3(config, env, seed, snapshot, "gate", {})
+    out["sides"] = [side for side, *_ in gate]
+    out["gate"], out["gate_assigned"] = [t[1] for t in gate], [t[2] for t in gate]
+    counts = {side: Counter(m for s, _, m, _ in gate if s == side and m is not None) for side in SIDES}
+    own = {side: c.most_common(1)[0][0] for side, c in counts.items() if c}
+    out["own"], out["separate"] = own, out["modules"] == 2 and len(own) == 2 and own["right"] != own["left"]
+    for mode in MODES[1:]:
+        if out["separate"]:
+            trials = _stage3(config, env, seed, snapshot, mode, own)[0]
+            out[mode] = [t[1] for t in trials]
+            out[f"{mode}_assigned"], out[f"{mode}_selected"] = [t[2] for t in trials], [t[3] for t in trials]
+    if timeline and out["separate"]:
+        traced, decisions = _stage3(config, env, seed, snapshot, "gate", own, timeline=True)
+        if [t[1] for t in traced] != out["gate"]:
+            raise RuntimeError(f"seed {seed}: the Python path's stage 3 differs from the compiled one")
+        out["decisions"] = decisions
+    return out
+
+
+def paired(a: np.ndarray, b: np.ndarray) -> str:
+    d = a - b
+    se = d.std(ddof=1) / np.sqrt(len(d)) if len(d) > 1 else float("nan")
+    return f"{d.mean():+5.1f} (se {se:.1f})"
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=8, help="seeds 0..K-1 (8)")
+    parser.add_argument("--workers", type=int, default=2, help="processes (2)")
+    parser.add_argument("--timeline", action="store_true", help="also the gate's evidence per decision")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a key of the config (e.g. trials=20 for a quick check)")
+    args = parser.parse_args(argv)
+    if min(args.seeds, args.workers) < 1:
+        parser.error("--seeds and --workers must be >= 1")
+    runs = run_parallel(run_seed, [(seed, args.timeline, args.set) for seed in range(args.seeds)], args.workers)
+    kept = [r for r in runs if r["separate"]]
+    print(f"Fig. 7 multi + schedule, stage 3 success %, {args.seeds} seeds ({len(kept)} with a module per side "
+          "for the oracle modes); paired against the gate on the same seeds")
+    gate_all = np.array([100 * np.mean(r["gate"]) for r in runs])
+    print(f"  {'gate':9s} {gate_all.mean():5.1f}  (all seeds)")
+    if kept:
+        gate = np.array([100 * np.mean(r["gate"]) for r in kept])
+        for mode in MODES[1:]:
+            rate = np.array([100 * np.mean(r[mode]) for r in kept])
+            print(f"  {mode:9s} {rate.mean():5.1f}  {paired(rate, gate)}")
+    if args.timeline and kept:
+        print("the gate's evidence per decision of a stage-3 trial (the seeds with a module per side): mean responsibility of the "
+              "side's own module, share of actions that are not its greedy one (exploration included)")
+        for i in range(DECISIONS):
+            rows = [d[i] for r in kept for d in r["decisions"] if len(d) > i]
+            w, off = np.mean([x[0] for x in rows]), np.mean([x[1] for x in rows])
+            print(f"  decision {i + 1:2d}: own {w:.2f}  off {off:.2f}  (n {len(rows)})")
+
+
+if __name__ == "__main__":
+    main()
