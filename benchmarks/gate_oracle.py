@@ -11,6 +11,8 @@ that one snapshot:
     acting    the passer acts on the side's own module alone from the trial's first step (the gate is
               restricted to it); the gate assigns the trial's transitions as configured
     both      both of the above
+    reveal@K  (``--reveal-at K``) the gate as configured, but from the trial's K-th decision on the passer
+              acts on the side's own module: what knowing the side K-1 decisions late is worth
 
 A side's own module is the one the ``gate`` mode's end-of-trial assignment gave most of that side's
 stage-3 trials; a seed whose two sides share a module is left out of the oracle modes. The oracle knows
@@ -21,7 +23,8 @@ outcomes are checked equal to the compiled ones) and prints, per decision of a t
 responsibility the mixture gives the side's own module and how often the action taken is not that
 module's greedy one: how fast the evidence comes in.
 
-    python benchmarks/gate_oracle.py [--seeds 8] [--workers 2] [--timeline] [--set KEY=VALUE]
+    python benchmarks/gate_oracle.py [--seeds 8] [--workers 2] [--timeline] [--reveal-at K ...]
+                                     [--set KEY=VALUE]
 """
 from __future__ import annotations
 
@@ -53,10 +56,12 @@ def _team(config, env, seed, snapshot=None):
     return team
 
 
-def _stage3(config, env, seed, snapshot, mode, own, timeline=False):
+def _stage3(config, env, seed, snapshot, mode, own, timeline=False, reveal_at=None):
     """Play stage 3 from ``snapshot`` in ``mode``; returns (per trial: side, success, the module the trial's
     transitions went to, the module selected at its end), and with ``timeline`` the per-decision (own
-    responsibility, off own greedy) lists."""
+    responsibility, off own greedy) lists. With ``reveal_at`` K (``mode`` "gate", Python path) the passer
+    acts on the side's own module from the trial's K-th decision on (epsilon-greedy as the selected module
+    does), on the gate's choice before it."""
     from mas.selection import mixture_weights
     from trainers.tabular import episode_seed
 
@@ -73,19 +78,25 @@ def _stage3(config, env, seed, snapshot, mode, own, timeline=False):
         elif mode == "acting":
             agent.restrict(None)
         assigned[0] = end_episode()
-        if mode != "gate":
+        if mode in ("learning", "both"):
             agent.restrict(None)
         return assigned[0]
 
     def traced_act(s, epsilon=0.0, rng=None):
         weights = mixture_weights(agent._window.scores(), agent._candidates(), agent.temperature)
-        action = act(s, epsilon, rng)
+        if reveal_at is not None and len(decisions[-1]) + 1 >= reveal_at:
+            if epsilon > 0 and rng.random() < epsilon:
+                action = int(rng.integers(agent.n_actions))
+            else:
+                action = agent.modules[current["own"]].planner.greedy(s, rng)
+        else:
+            action = act(s, epsilon, rng)
         q = np.asarray(agent.modules[current["own"]].planner.q_values(s))
         decisions[-1].append((weights[current["own"]], bool(q[action] < q.max())))
         return action
 
     agent.end_episode = end
-    if timeline:
+    if timeline or reveal_at is not None:
         agent.compiled, agent.act = False, traced_act
     trials = []
     for k in range(2 * stage, config.trials):
@@ -101,7 +112,7 @@ def _stage3(config, env, seed, snapshot, mode, own, timeline=False):
     return trials, decisions
 
 
-def run_seed(seed: int, timeline: bool, overrides: list[str]) -> dict:
+def run_seed(seed: int, timeline: bool, overrides: list[str], reveal_at: tuple[int, ...] = ()) -> dict:
     """Stages 1-2 once, then stage 3 in every mode; a worker-process entry point."""
     from trainers.config import load_config
     from trainers.games import make_env
@@ -131,6 +142,8 @@ def run_seed(seed: int, timeline: bool, overrides: list[str]) -> dict:
         if [t[1] for t in traced] != out["gate"]:
             raise RuntimeError(f"seed {seed}: the Python path's stage 3 differs from the compiled one")
         out["decisions"] = decisions
+    for k in reveal_at if out["separate"] else ():
+        out[f"reveal@{k}"] = [t[1] for t in _stage3(config, env, seed, snapshot, "gate", own, reveal_at=k)[0]]
     return out
 
 
@@ -145,12 +158,15 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seeds", type=int, default=8, help="seeds 0..K-1 (8)")
     parser.add_argument("--workers", type=int, default=2, help="processes (2)")
     parser.add_argument("--timeline", action="store_true", help="also the gate's evidence per decision")
+    parser.add_argument("--reveal-at", type=int, nargs="+", default=[], metavar="K",
+                        help="also: the passer told the side at the trial's K-th decision (slow: Python path)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override a key of the config (e.g. trials=20 for a quick check)")
     args = parser.parse_args(argv)
-    if min(args.seeds, args.workers) < 1:
-        parser.error("--seeds and --workers must be >= 1")
-    runs = run_parallel(run_seed, [(seed, args.timeline, args.set) for seed in range(args.seeds)], args.workers)
+    if min(args.seeds, args.workers, *args.reveal_at) < 1:
+        parser.error("--seeds, --workers and --reveal-at must be >= 1")
+    runs = run_parallel(run_seed, [(seed, args.timeline, args.set, tuple(args.reveal_at))
+                                  for seed in range(args.seeds)], args.workers)
     kept = [r for r in runs if r["separate"]]
     print(f"Fig. 7 multi + schedule, stage 3 success %, {args.seeds} seeds ({len(kept)} with a module per side "
           "for the oracle modes); paired against the gate on the same seeds")
@@ -158,7 +174,7 @@ def main(argv: list[str] | None = None) -> None:
     print(f"  {'gate':9s} {gate_all.mean():5.1f}  (all seeds)")
     if kept:
         gate = np.array([100 * np.mean(r["gate"]) for r in kept])
-        for mode in MODES[1:]:
+        for mode in (*MODES[1:], *(f"reveal@{k}" for k in args.reveal_at)):
             rate = np.array([100 * np.mean(r[mode]) for r in kept])
             print(f"  {mode:9s} {rate.mean():5.1f}  {paired(rate, gate)}")
     if args.timeline and kept:

@@ -107,12 +107,15 @@ ORACLE_TINY = ["trials=45", "game.options.schedule_stage=15", "algo.learners.pas
 def test_gate_oracle_replays_the_plain_stage_3_and_its_oracles_do_what_they_say(tmp_path, capsys):
     """The ``gate`` mode, played from the end-of-stage-2 snapshot, is the plain run's stage 3; the learning
     oracle assigns every trial to the side's own module, the acting oracle restricts the gate to it; the
-    timeline's Python replay equals the compiled one (``run_seed`` raises otherwise)."""
+    timeline's Python replay equals the compiled one (``run_seed`` raises otherwise), and so does a passer
+    told the side only after the last decision of every trial."""
     from trainers.reproduce.common import outcomes, train_one
 
     gate_oracle = _benchmark_module("gate_oracle")
-    out = gate_oracle.run_seed(1, True, ORACLE_TINY)
+    out = gate_oracle.run_seed(1, True, ORACLE_TINY, reveal_at=(2, 1000))
     assert out["modules"] == 2 and out["separate"]
+    assert out["reveal@1000"] == out["gate"]                  # told too late to matter: the gate's own play
+    assert out["reveal@2"] != out["gate"]                     # told at the second decision: another play
     plain = train_one(str(gate_oracle.CONFIG), [*ORACLE_TINY, "logging.tensorboard=false"], 1, str(tmp_path / "run"))
     assert out["gate"] == [o == "success" for o in outcomes(plain)[30:]]
     own, sides = out["own"], out["sides"]
@@ -122,8 +125,8 @@ def test_gate_oracle_replays_the_plain_stage_3_and_its_oracles_do_what_they_say(
     assert out["acting_selected"] == [own[side] for side in sides]      # the gate, restricted, never left it
     assert len(out["decisions"]) == 15 and all(0.0 <= w <= 1.0 for d in out["decisions"] for w, _ in d)
     assert all(d[0][0] == 0.5 for d in out["decisions"])   # each trial starts with an empty window: no evidence
-    main(["bench", "gate_oracle", "--seeds", "2", "--workers", "1", "--timeline",
+    main(["bench", "gate_oracle", "--seeds", "2", "--workers", "1", "--timeline", "--reveal-at", "3",
           *(arg for kv in ORACLE_TINY for arg in ("--set", kv))])
     text = capsys.readouterr().out
-    for label in ("gate", "learning", "acting", "both", "decision  1:"):
+    for label in ("gate", "learning", "acting", "both", "reveal@3", "decision  1:"):
         assert label in text
