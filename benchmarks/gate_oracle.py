@@ -18,10 +18,10 @@ A side's own module is the one the ``gate`` mode's end-of-trial assignment gave 
 stage-3 trials; a seed whose two sides share a module is left out of the oracle modes. The oracle knows
 the side before the trial starts, which the passer cannot: the interceptor starts facing the ball with
 its bearing spread by the start noise, and its side shows in the passer's state only once it has moved.
-``--timeline`` replays the ``gate`` mode (seeds with a module per side) through the Python path (``ModularAgent.compiled = False``; the
-outcomes are checked equal to the compiled ones) and prints, per decision of a trial, the mean
-responsibility the mixture gives the side's own module and how often the action taken is not that
-module's greedy one: how fast the evidence comes in.
+``--timeline`` replays the ``gate`` mode (seeds with a module per side) through the Python path
+(``ModularAgent.compiled = False``; the outcomes are checked equal to the compiled ones) and prints, per
+decision of a trial, the mean responsibility the mixture gives the side's own module and how often the
+action taken is not that module's greedy one: how fast the evidence comes in.
 
     python benchmarks/gate_oracle.py [--seeds 8] [--workers 2] [--timeline] [--reveal-at K ...]
                                      [--set KEY=VALUE]
@@ -178,8 +178,9 @@ def main(argv: list[str] | None = None) -> None:
             rate = np.array([100 * np.mean(r[mode]) for r in kept])
             print(f"  {mode:9s} {rate.mean():5.1f}  {paired(rate, gate)}")
     if args.timeline and kept:
-        print("the gate's evidence per decision of a stage-3 trial (the seeds with a module per side): mean responsibility of the "
-              "side's own module, share of actions that are not its greedy one (exploration included)")
+        print("the gate's evidence per decision of a stage-3 trial (the seeds with a module per side): mean "
+              "responsibility of the side's own module, share of actions that are not its greedy one "
+              "(exploration included)")
         for i in range(DECISIONS):
             rows = [d[i] for r in kept for d in r["decisions"] if len(d) > i]
             w, off = np.mean([x[0] for x in rows]), np.mean([x[1] for x in rows])

@@ -56,7 +56,10 @@
 #   with the window kept and the selected module acting 59.6 % (1.3); by step 52.3 % (1.9, seeds
 #   0-19). The most-selected module of a stage-3 trial is the other side's in 3.4 % of trials
 #   (6.7 % with the window kept, 18.7 % by step); the side's own module succeeds 63.7 % of the
-#   time. By step the
+#   time. A gate told each trial's side before it starts would reach 69.7 %, one told at the
+#   trial's fourth decision 67.5 % (mas bench gate_oracle, 40 seeds): the trial's first
+#   transitions barely tell the sides apart, and that is where the rest of the gap is (README).
+#   By step the
 #   gate kept the previous trial's module into the next: the first three transitions of a trial
 #   are predicted alike by both modules (the own one better in 40-63 % of them, seeds 0-3), so
 #   38-57 % of stage-3 trials started on the other side's module. Soft selection (MOSAIC: act on
