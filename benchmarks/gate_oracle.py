@@ -21,7 +21,8 @@ its bearing spread by the start noise, and its side shows in the passer's state 
 ``--timeline`` replays the ``gate`` mode (seeds with a module per side) through the Python path
 (``ModularAgent.compiled = False``; the outcomes are checked equal to the compiled ones) and prints, per
 decision of a trial, the mean responsibility the mixture gives the side's own module and how often the
-action taken is not that module's greedy one: how fast the evidence comes in.
+action taken is not that module's greedy one: how fast the evidence comes in; and what the trial's first
+transitions (s, a, s', duration) tell of its side at all (``separability``, beside shuffled sides).
 
     python benchmarks/gate_oracle.py [--seeds 8] [--workers 2] [--timeline] [--reveal-at K ...]
                                      [--set KEY=VALUE]
@@ -58,8 +59,9 @@ def _team(config, env, seed, snapshot=None):
 
 def _stage3(config, env, seed, snapshot, mode, own, timeline=False, reveal_at=None):
     """Play stage 3 from ``snapshot`` in ``mode``; returns (per trial: side, success, the module the trial's
-    transitions went to, the module selected at its end), and with ``timeline`` the per-decision (own
-    responsibility, off own greedy) lists. With ``reveal_at`` K (``mode`` "gate", Python path) the passer
+    transitions went to, the module selected at its end), and with ``timeline`` (or ``reveal_at``) per
+    trial the decisions' (own responsibility, off own greedy) and the transitions (s, a, s' (-1 at the
+    end), tau) the agent observed. With ``reveal_at`` K (``mode`` "gate", Python path) the passer
     acts on the side's own module from the trial's K-th decision on (epsilon-greedy as the selected module
     does), on the gate's choice before it."""
     from mas.selection import mixture_weights
@@ -68,8 +70,8 @@ def _stage3(config, env, seed, snapshot, mode, own, timeline=False, reveal_at=No
     team = _team(config, env, seed, snapshot)
     agent = team.agents["passer_0"]
     stage = int(config.game.options.get("schedule_stage", 250))
-    current, assigned, decisions = {"own": None}, [None, None], []
-    end_episode, act = agent.end_episode, agent.act
+    current, assigned, decisions, seen = {"own": None}, [None, None], [], []
+    end_episode, act, observe = agent.end_episode, agent.act, agent.observe
 
     def end():   # the learning oracle: the held transitions go to the side's own module
         assigned[1] = agent.selected
@@ -95,9 +97,13 @@ def _stage3(config, env, seed, snapshot, mode, own, timeline=False, reveal_at=No
         decisions[-1].append((weights[current["own"]], bool(q[action] < q.max())))
         return action
 
+    def traced_observe(s, a, r, s2, tau=1.0, done=False):
+        seen[-1].append((s, a, -1 if done or s2 is None else s2, tau))
+        return observe(s, a, r, s2, tau, done)
+
     agent.end_episode = end
     if timeline or reveal_at is not None:
-        agent.compiled, agent.act = False, traced_act
+        agent.compiled, agent.act, agent.observe = False, traced_act, traced_observe
     trials = []
     for k in range(2 * stage, config.trials):
         es = episode_seed(seed, k)
@@ -107,9 +113,33 @@ def _stage3(config, env, seed, snapshot, mode, own, timeline=False, reveal_at=No
         if mode in ("acting", "both"):
             agent.restrict([current["own"]])
         decisions.append([])
+        seen.append([])
         stats = team.play_episode(env, es, options={"trial": k})
         trials.append((side, stats.outcome == "success", *assigned))
-    return trials, decisions
+    return trials, (decisions, seen)
+
+
+def separability(sides: list[str], transitions: list[list[tuple]], position: int) -> tuple[float, float]:
+    """How well the ``position``-th transition of a trial (s, a, s', tau) tells its side: the share of
+    trials whose (s, a, s') no trial of the other side had, and the mean over the (s, a, s') both sides had
+    (weighted by trials) of the AUC of tau between the sides, folded to >= 0.5. Both are biased upwards by
+    rare keys; compare them with the same sides shuffled."""
+    keys: dict[tuple, dict[str, list[float]]] = {}
+    for side, trial in zip(sides, transitions):
+        if len(trial) > position:
+            s, a, s2, tau = trial[position]
+            keys.setdefault((s, a, s2), {"right": [], "left": []})[side].append(tau)
+    total = sum(len(v["right"]) + len(v["left"]) for v in keys.values())
+    alone = sum(len(v["right"]) + len(v["left"]) for v in keys.values() if not (v["right"] and v["left"]))
+    aucs, weights = [], []
+    for v in keys.values():
+        if v["right"] and v["left"]:
+            r, l = np.array(v["right"])[:, None], np.array(v["left"])[None, :]
+            auc = float((r > l).mean() + 0.5 * (r == l).mean())
+            aucs.append(max(auc, 1.0 - auc))
+            weights.append(len(v["right"]) + len(v["left"]))
+    return (alone / total if total else float("nan"),
+            float(np.average(aucs, weights=weights)) if aucs else float("nan"))
 
 
 def run_seed(seed: int, timeline: bool, overrides: list[str], reveal_at: tuple[int, ...] = ()) -> dict:
@@ -138,13 +168,19 @@ def run_seed(seed: int, timeline: bool, overrides: list[str], reveal_at: tuple[i
             out[mode] = [t[1] for t in trials]
             out[f"{mode}_assigned"], out[f"{mode}_selected"] = [t[2] for t in trials], [t[3] for t in trials]
     if timeline and out["separate"]:
-        traced, decisions = _stage3(config, env, seed, snapshot, "gate", own, timeline=True)
+        traced, (decisions, seen) = _stage3(config, env, seed, snapshot, "gate", own, timeline=True)
         if [t[1] for t in traced] != out["gate"]:
             raise RuntimeError(f"seed {seed}: the Python path's stage 3 differs from the compiled one")
-        out["decisions"] = decisions
+        out["decisions"], out["transitions"] = decisions, seen
     for k in reveal_at if out["separate"] else ():
         out[f"reveal@{k}"] = [t[1] for t in _stage3(config, env, seed, snapshot, "gate", own, reveal_at=k)[0]]
     return out
+
+
+def _columns_mean(rows: list[tuple[float, float]]) -> list[float]:
+    """The mean of each column over its defined (not nan) entries; nan where it has none."""
+    cols = np.array(rows, dtype=float).reshape(-1, 2).T
+    return [float(c[~np.isnan(c)].mean()) if (~np.isnan(c)).any() else float("nan") for c in cols]
 
 
 def paired(a: np.ndarray, b: np.ndarray) -> str:
@@ -185,6 +221,16 @@ def main(argv: list[str] | None = None) -> None:
             rows = [d[i] for r in kept for d in r["decisions"] if len(d) > i]
             w, off = np.mean([x[0] for x in rows]), np.mean([x[1] for x in rows])
             print(f"  decision {i + 1:2d}: own {w:.2f}  off {off:.2f}  (n {len(rows)})")
+        print("what a trial's first transitions (s, a, s', tau) say of its side, per seed's modules, pooled: "
+              "share of trials whose (s, a, s') the other side never had; AUC of tau within the (s, a, s') both "
+              "had; each beside the same with the sides shuffled within the seed")
+        shuffle = np.random.default_rng(0)
+        for i in range(DECISIONS // 2):
+            real = [separability(r["sides"], r["transitions"], i) for r in kept]
+            null = [separability(list(shuffle.permutation(r["sides"])), r["transitions"], i) for r in kept]
+            (a, auc), (a0, auc0) = _columns_mean(real), _columns_mean(null)
+            print(f"  transition {i + 1}: one side only {a:.2f} (shuffled {a0:.2f})  tau AUC {auc:.2f} "
+                  f"(shuffled {auc0:.2f})")
 
 
 if __name__ == "__main__":

@@ -99,6 +99,20 @@ def test_side_bounds_block_rates_and_run(capsys):
     assert "1-3" in out and "4-5" in out
 
 
+def test_gate_oracle_separability_on_hand_made_trials():
+    """Keys (s, a, s') only one side had count as telling; within a shared key, tau's AUC between the sides."""
+    separability = _benchmark_module("gate_oracle").separability
+    sides = ["right", "right", "left", "left", "right"]
+    trials = [[(0, 1, 2, 0.1), (5, 0, 6, 0.3)], [(0, 1, 2, 0.2)], [(0, 1, 2, 0.4), (7, 0, 6, 0.3)],
+              [(0, 1, 2, 0.5)], [(3, 1, 2, 0.1)]]
+    alone, auc = separability(sides, trials, 0)
+    assert alone == 0.2                                         # key (3, 1, 2): the fifth trial's alone
+    assert auc == 1.0                                           # in (0, 1, 2) every right tau is below every left
+    alone, auc = separability(sides, trials, 1)
+    assert alone == 1.0 and np.isnan(auc)                       # (5, 0, 6) and (7, 0, 6): one side each
+    assert np.isnan(separability(sides, trials, 2)[0])          # no trial has a third transition
+
+
 # A stage of 15 trials in which seed 1 assigns its second module to the left side before stage 3.
 ORACLE_TINY = ["trials=45", "game.options.schedule_stage=15", "algo.learners.passer_0.min_experience=200",
                "algo.learners.passer_0.spawn_lock=60"]
@@ -125,8 +139,10 @@ def test_gate_oracle_replays_the_plain_stage_3_and_its_oracles_do_what_they_say(
     assert out["acting_selected"] == [own[side] for side in sides]      # the gate, restricted, never left it
     assert len(out["decisions"]) == 15 and all(0.0 <= w <= 1.0 for d in out["decisions"] for w, _ in d)
     assert all(d[0][0] == 0.5 for d in out["decisions"])   # each trial starts with an empty window: no evidence
+    # a decision opens the trial and follows each transition but the last, which ends it
+    assert [len(t) for t in out["transitions"]] == [len(d) for d in out["decisions"]]
     main(["bench", "gate_oracle", "--seeds", "2", "--workers", "1", "--timeline", "--reveal-at", "3",
           *(arg for kv in ORACLE_TINY for arg in ("--set", kv))])
     text = capsys.readouterr().out
-    for label in ("gate", "learning", "acting", "both", "reveal@3", "decision  1:"):
+    for label in ("gate", "learning", "acting", "both", "reveal@3", "decision  1:", "transition 1: one side only"):
         assert label in text
