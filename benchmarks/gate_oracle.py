@@ -87,10 +87,7 @@ def _stage3(config, env, seed, snapshot, mode, own, timeline=False, reveal_at=No
     def traced_act(s, epsilon=0.0, rng=None):
         weights = mixture_weights(agent._window.scores(), agent._candidates(), agent.temperature)
         if reveal_at is not None and len(decisions[-1]) + 1 >= reveal_at:
-            if epsilon > 0 and rng.random() < epsilon:
-                action = int(rng.integers(agent.n_actions))
-            else:
-                action = agent.modules[current["own"]].planner.greedy(s, rng)
+            action = agent.modules[current["own"]].planner.epsilon_greedy(s, epsilon, rng)   # act's draws
         else:
             action = act(s, epsilon, rng)
         q = np.asarray(agent.modules[current["own"]].planner.q_values(s))
