@@ -1,8 +1,10 @@
-"""The offline half of ``gate_bounds.py``: what gate tables and nearest-neighbour choices over the
-9 behaviour values can reach on two-decision trees that ``gate_bounds.py --collect`` played exactly.
+"""The offline half of ``gate_bounds.py``: what gate tables, nearest-neighbour choices and learned
+policies can reach on two-decision trees that ``gate_bounds.py --collect`` played exactly.
 
-Pure numpy on the saved trees (``success[k, a0, a1]``, ``V0[k]``, ``V1[k, a0]``): no env, no learner.
-Imported by ``gate_bounds.py`` (``--analyze``); not a benchmark itself (``mas bench`` skips ``_`` names).
+On the saved trees (``success[k, a0, a1]``; at decisions 0 and 1 the 9 values ``V0``, ``V1``, the modules'
+features ``F0``, ``F1`` and the passer's observation ``O0``, ``O1``): no env, no learner of ours. Tables
+and kNN are numpy; ``learned_bounds`` fits gradient-boosted trees (scikit-learn). Imported by
+``gate_bounds.py`` (``--analyze``); not a benchmark itself (``mas bench`` skips ``_`` names).
 """
 from __future__ import annotations
 
@@ -92,7 +94,7 @@ def table_bounds(path, th, folds=2, seed=0, n_values=9):
     return out
 
 
-def knn_bounds(X, S, folds=2, seed=0, ks=(15, 50)):
+def knn_bounds(X, S, folds=2, seed=0, ks=(15, 50), chunk=1000):
     """Held-out kNN choice (standardized X) of one behaviour then shoot, and of an open-loop pair then shoot."""
     N = len(S)
     fold = np.random.default_rng(seed).integers(folds, size=N)
@@ -102,13 +104,74 @@ def knn_bounds(X, S, folds=2, seed=0, ks=(15, 50)):
     for kk in ks:
         h1 = h2 = 0.0
         for f in range(folds):
-            tr, te = np.flatnonzero(fold != f), np.flatnonzero(fold == f)
-            d2 = ((Z[te, None, :] - Z[None, tr, :]) ** 2).sum(-1)
-            nn = tr[np.argsort(d2, 1)[:, :kk]]
-            h1 += S[te, S[nn, :, SHOOT].mean(1).argmax(1), SHOOT].sum()
-            h2 += flat[te, flat[nn].mean(1).argmax(1)].sum()
+            tr, te_all = np.flatnonzero(fold != f), np.flatnonzero(fold == f)
+            for te in np.array_split(te_all, max(1, len(te_all) // chunk)):   # bounded memory on big trees
+                d2 = ((Z[te, None, :] - Z[None, tr, :]) ** 2).sum(-1)
+                nn = tr[np.argsort(d2, 1)[:, :kk]]
+                h1 += S[te, S[nn, :, SHOOT].mean(1).argmax(1), SHOOT].sum()
+                h2 += flat[te, flat[nn].mean(1).argmax(1)].sum()
         out[f"kNN k={kk}: 1 decision / 2 open-loop (held-out)"] = (h1 / N, h2 / N)
     return out
+
+
+def _fit_predict(X, y, train, test, seed):
+    """P(y = 1 | X) on ``test`` from gradient-boosted trees fitted on ``train``; the training mean where
+    one class has too few examples to fit (or hold out for early stopping)."""
+    from sklearn.ensemble import HistGradientBoostingClassifier
+    if len(test) == 0:
+        return np.zeros(0)
+    if min(np.sum(y[train] == 1), np.sum(y[train] == 0)) < 20:
+        return np.full(len(test), y[train].mean() if len(train) else 0.0)
+    model = HistGradientBoostingClassifier(max_iter=300, learning_rate=0.05, max_leaf_nodes=15,
+                                           min_samples_leaf=40, l2_regularization=1.0, early_stopping=True,
+                                           validation_fraction=0.15, random_state=seed)
+    return model.fit(X[train], y[train]).predict_proba(X[test])[:, 1]
+
+
+def _second_choice(X1, S, ended, fit, pred, seed):
+    """a1 at decision 1 for the episodes ``pred`` after each a0: argmax over a1 of P(a0, a1, then shoot
+    scores | X1[k, a0]), fitted on the episodes ``fit`` (0 where a0 ended the episode)."""
+    a1 = np.zeros((len(S), 5), dtype=np.int64)
+    for a0 in range(5):
+        f, p = fit[~ended[fit, a0]], pred[~ended[pred, a0]]
+        q = np.stack([_fit_predict(X1[:, a0], S[:, a0, a], f, p, seed) for a in range(5)], 1)
+        if len(p):
+            a1[p, a0] = q.argmax(1)
+    return a1
+
+
+def learned_bounds(S, X0, X1, folds=4, seed=0):
+    """What a gate learned from these trees over the inputs ``X0`` (decision 0, [N, d]) and ``X1``
+    (decision 1 after each a0, [N, 5, d]) scores on held-out episodes, deciding once then shooting, or
+    twice then shooting (fitted Q, backwards: the second choice is fitted on one half of the training
+    episodes and scored on the other, whose outcomes under it are then the first choice's targets).
+    Unlike the oracles it knows nothing of an episode's future: an upper estimate of a value-free gate
+    that sees X and has |training folds| episodes' every two-decision outcome to learn from."""
+    S = np.asarray(S, dtype=np.int64)
+    N = len(S)
+    ended = np.isnan(X1).all(-1)             # a0 ended the episode: no decision 1
+    X1 = np.nan_to_num(X1, nan=0.0)
+    order = np.random.default_rng(seed).permutation(N)
+    parts = np.array_split(order, folds)
+    one, two = np.zeros(N), np.zeros(N)
+    for f in range(folds):
+        test = parts[f]
+        train = np.concatenate([parts[g] for g in range(folds) if g != f])
+        p0 = np.stack([_fit_predict(X0, S[:, a, SHOOT], train, test, seed) for a in range(5)], 1)
+        one[test] = S[test, p0.argmax(1), SHOOT]
+        halves = np.array_split(train, 2)
+        a1_train = np.zeros((N, 5), dtype=np.int64)
+        for h in range(2):
+            a1_train[halves[1 - h]] = _second_choice(X1, S, ended, halves[h], halves[1 - h], seed)[halves[1 - h]]
+        a1_test = _second_choice(X1, S, ended, train, test, seed)
+        y0 = S[np.arange(N)[:, None], np.arange(5)[None, :], a1_train]   # [N, a0]: a0, then the learned a1
+        p0 = np.stack([_fit_predict(X0, y0[:, a], train, test, seed) for a in range(5)], 1)
+        a0 = p0.argmax(1)
+        two[test] = S[test, a0, a1_test[test, a0]]
+    return {"training episodes per fold": N - len(parts[0]),
+            "1 decision then shoot (held-out)": float(one.mean()),
+            "2 decisions then shoot (held-out)": float(two.mean()),
+            "standard error": float(two.std() / np.sqrt(N))}
 
 
 def auc(scores, labels):

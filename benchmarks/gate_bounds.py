@@ -24,8 +24,10 @@ episode. Also:
 * ``--collect NPZ`` / ``--analyze NPZ``: every two-decision sequence (then dribble-shoot) of each
   episode, and the best gate *tables over the binarized 9 values* on them (fit and held-out), and over
   the first 5 alone (the gate without the receivers' values, 32 states: what the estimators can add),
-  plus held-out kNN on the raw 9 values and on the modules' 39 continuous input features (the analysis
-  of saved trees is ``_gate_tables.py``).
+  plus held-out kNN on the raw 9 values and on the modules' 39 continuous input features, and gates
+  *learned* (gradient-boosted trees, fitted Q over two decisions) over the raw values, the features,
+  and the passer's whole observation: what a gate that sees more than the 9 bits could reach without
+  knowing an episode's future (the analysis of saved trees is ``_gate_tables.py``).
 * ``--mismatch``: the gate's reconstructed V_receive vs the receive module on the receiver's own view.
 * ``--diagnostics``: per-decision discrimination of the values (pass reception by the intended
   receiver vs the V_pass bit; dribble-shoot scoring vs the V_shoot bit), from random play and from
@@ -61,7 +63,7 @@ from trainers.evaluate import eval_episode_seed  # noqa: E402
 from trainers.games import make_env  # noqa: E402
 from trainers.tabular import episode_seed  # noqa: E402
 from trainers.experiments import gate as G  # noqa: E402
-from _gate_tables import auc, knn_bounds, table_bounds  # noqa: E402
+from _gate_tables import auc, knn_bounds, learned_bounds, table_bounds  # noqa: E402
 
 SHOOT = G.SHOOT
 
@@ -195,7 +197,8 @@ def eval_policy(env, team, policy, trials, seed, seeds="eval"):
 
 def rollout(env, team, seed, prefix, cont, trace=False, noise_seed=None):
     """Reset with env seed ``seed``, play the actions ``prefix``, then ``cont`` (policy on raw values)
-    to the end. Returns (outcome, n_decisions, trace of (values, action) if asked, final world state).
+    to the end. Returns (outcome, n_decisions, trace of (values, action, the passer's observation) if
+    asked, final world state, passes).
     ``noise_seed``: after the reset (the scene is drawn by then) the env's generator, whose only later
     use is the shots' aim errors (sensor noise is off), is replaced by ``default_rng(noise_seed)``:
     the same scene with other shot-noise draws."""
@@ -210,7 +213,7 @@ def rollout(env, team, seed, prefix, cont, trace=False, noise_seed=None):
         v = team.behaviours.values(obs[p], True) if (k >= len(prefix) or trace) else None
         a = prefix[k] if k < len(prefix) else int(cont(v))
         if trace:
-            tr.append((v, a))
+            tr.append((v, a, obs[p].copy()))
         obs, _, _, _, infos = env.step({ag: (a if ag == p else 0) for ag in env.agents})
         info = infos[p]
         k += 1
@@ -242,7 +245,7 @@ def oracle(env, team, trials, seed, depth, cont):
     for k in range(trials):
         es = eval_episode_seed(seed, k)
         base_out, n, tr, _, _ = rollout(env, team, es, [], cont, trace=True)
-        base_actions = [a for _, a in tr]
+        base_actions = [a for _, a, _ in tr]
         if base_out == "success":
             out["success"] += 1
             where["cont itself"] += 1
@@ -298,24 +301,27 @@ def fair_oracle(env, team, trials, seed, depth, cont, samples):
 
 def collect_tree(env, team, trials, seed, path):
     """All 25 two-decision sequences (then always dribble-shoot) of each episode, exact (the episode's
-    own shot-noise draws): success[k, a0, a1], the 9 values at decision 0 (V0[k]) and at decision 1
-    after a0 (V1[k, a0], NaN if a0 ended the episode). Saved to ``path`` (npz)."""
+    own shot-noise draws): success[k, a0, a1], and at decision 0 and at decision 1 after a0 (NaN if a0
+    ended the episode) the 9 values (V0[k], V1[k, a0]), the modules' 39 input features (F0, F1) and the
+    passer's whole observation (O0, O1). Saved to ``path`` (npz)."""
+    n_obs = env.observation_space(env.possible_agents[0]).shape[0]
     succ = np.zeros((trials, 5, 5), dtype=np.int8)
-    V0 = np.zeros((trials, 9))
-    V1 = np.full((trials, 5, 9), np.nan)
+    V0, F0, O0 = np.zeros((trials, 9)), np.zeros((trials, 39)), np.zeros((trials, n_obs))
+    V1, F1, O1 = np.full((trials, 5, 9), np.nan), np.full((trials, 5, 39), np.nan), np.full((trials, 5, n_obs), np.nan)
     for k in range(trials):
         es = eval_episode_seed(seed, k)
         for a0 in range(5):
             for a1 in range(5):
                 o, n, tr, _, _ = rollout(env, team, es, [a0, a1], p_shoot, trace=True)
                 succ[k, a0, a1] = o == "success"
-                V0[k] = tr[0][0]
-                if n > 1:
-                    V1[k, a0] = tr[1][0]
+                if a1 == 0:   # the first two decisions' inputs do not depend on a1
+                    V0[k], O0[k], F0[k] = tr[0][0], tr[0][2], module_features(team, tr[0][2])
+                    if n > 1:
+                        V1[k, a0], O1[k, a0], F1[k, a0] = tr[1][0], tr[1][2], module_features(team, tr[1][2])
                 if n == 1:  # a0 ended the episode: a1 is irrelevant
                     succ[k, a0, :] = succ[k, a0, a1]
                     break
-    np.savez(path, success=succ, V0=V0, V1=V1)
+    np.savez(path, success=succ, V0=V0, V1=V1, F0=F0, F1=F1, O0=O0, O1=O1)
     return path
 
 
@@ -354,19 +360,24 @@ def view_mismatch(env, team, trials, seed):
             "same receive state | not clipped": R[~far, 4].mean() if (~far).any() else float("nan")}
 
 
-def start_features(env, team, trials, seed):
-    """The modules' continuous input features (before binning) at decision 0 of eval episodes 0..trials-1:
-    4 x pass (4), shot (3), 4 x reconstructed receive (5): 39 numbers per episode."""
+def module_features(team, obs):
+    """The modules' continuous input features (before binning) on one passer observation: 4 x pass (4),
+    shot (3), 4 x reconstructed receive (5): 39 numbers."""
     from mas.estimation import Scene, pass_features, receive_features, shot_features
     L = team.behaviours.layout
+    sc = Scene(obs, L)
+    f = [x for i in range(4) for x in pass_features(sc, i, L)] + list(shot_features(sc, L))
+    f += [x for i in range(4) for x in receive_features(sc.seen_from(i), L)]
+    return np.array(f, dtype=float)
+
+
+def start_features(env, team, trials, seed):
+    """``module_features`` at decision 0 of eval episodes 0..trials-1 (trees collected before they held F0)."""
     F = []
     for k in range(trials):
         obs, infos = env.reset(seed=eval_episode_seed(seed, k))
         p = next(a for a in env.agents if infos[a]["passer"])
-        sc = Scene(obs[p], L)
-        f = [x for i in range(4) for x in pass_features(sc, i, L)] + list(shot_features(sc, L))
-        f += [x for i in range(4) for x in receive_features(sc.seen_from(i), L)]
-        F.append(f)
+        F.append(module_features(team, obs[p]))
     return np.array(F, dtype=float)
 
 
@@ -523,13 +534,24 @@ def main(argv=None) -> None:
             for key, val in r.items():
                 print(f"  {key:45s} {val:.3f}" if isinstance(val, float) else f"  {key:45s} {val}")
         d = np.load(args.analyze)
-        F = start_features(env, team, len(d["success"]), seed)
+        F = d["F0"] if "F0" in d else start_features(env, team, len(d["success"]), seed)
         print("modules' 39 continuous input features at decision 0 (finer than the 9 values):")
         for key, val in knn_bounds(F, d["success"].astype(float)).items():
             print(f"  {key:45s} {val[0]:.3f} / {val[1]:.3f}")
         print("the 9 values at decision 0, same kNN:")
         for key, val in knn_bounds(d["V0"], d["success"].astype(float)).items():
             print(f"  {key:45s} {val[0]:.3f} / {val[1]:.3f}")
+        if "O0" in d:   # trees collected with the inputs at both decisions
+            inputs = {"the raw 9 values": ("V0", "V1"), "the modules' 39 features": ("F0", "F1"),
+                      "the passer's observation and the 39 features": ("O0", "F0", "O1", "F1")}
+            for name, keys in inputs.items():
+                h = len(keys) // 2
+                X0 = np.concatenate([d[k] for k in keys[:h]], axis=-1)
+                X1 = np.concatenate([d[k] for k in keys[h:]], axis=-1)
+                r = learned_bounds(d["success"], X0, X1)
+                print(f"gate learned over {name} (gradient-boosted trees, 4 folds):")
+                for key, val in r.items():
+                    print(f"  {key:45s} {val:.3f}" if isinstance(val, float) else f"  {key:45s} {val}")
     if args.policy.startswith("jitter"):
         name, _, cont = args.policy.partition(":")
         depth = int(name[len("jitter"):])

@@ -146,3 +146,29 @@ def test_gate_oracle_replays_the_plain_stage_3_and_its_oracles_do_what_they_say(
     text = capsys.readouterr().out
     for label in ("gate", "learning", "acting", "both", "reveal@3", "decision  1:", "transition 1: one side only"):
         assert label in text
+
+
+def test_gate_bounds_learned_gate_sees_what_its_inputs_tell():
+    """``learned_bounds`` (gate_bounds --analyze): when a continuous input at decision 0 tells shoot from
+    pass and one at decision 1 tells the receiver whether to shoot, a gate learned over them scores
+    nearly every held-out episode in two decisions and about 3/4 in one; over constant inputs it can
+    only take the better behaviour on average (shoot: exactly the half that shooting scores)."""
+    tables = _benchmark_module("_gate_tables")
+    n, shoot = 800, tables.SHOOT
+    rng = np.random.default_rng(3)
+    x = rng.permutation(np.arange(n) / n)               # decision 0: shoot scores where x >= 0.5
+    y = rng.uniform(size=n)                             # decision 1 after passing to receiver 1
+    success = np.zeros((n, 5, 5), dtype=np.int8)
+    success[x >= 0.5, shoot, :] = 1
+    passed = x < 0.5
+    success[passed, 0, shoot] = y[passed] < 0.5          # receiver 1 scores by shooting where y < 0.5,
+    success[passed, 0, 1] = y[passed] >= 0.5             # by passing on to receiver 2 elsewhere
+    X0 = x[:, None]
+    X1 = np.full((n, 5, 1), np.nan)                      # every other first behaviour ends the episode
+    X1[:, 0, 0] = y
+    told = tables.learned_bounds(success, X0, X1)
+    assert 0.70 <= told["1 decision then shoot (held-out)"] <= 0.80
+    assert told["2 decisions then shoot (held-out)"] >= 0.95
+    blind = tables.learned_bounds(success, np.zeros((n, 1)), np.where(np.isnan(X1), np.nan, 0.0))
+    assert blind["1 decision then shoot (held-out)"] == 0.5
+    assert blind["2 decisions then shoot (held-out)"] == 0.5
