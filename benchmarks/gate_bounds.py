@@ -26,8 +26,8 @@ episode. Also:
   the first 5 alone (the gate without the receivers' values, 32 states: what the estimators can add),
   plus held-out kNN on the raw 9 values and on the modules' 39 continuous input features, and gates
   *learned* (gradient-boosted trees, fitted Q over two decisions) over the raw values, the features,
-  and the passer's whole observation: what a gate that sees more than the 9 bits could reach without
-  knowing an episode's future (the analysis of saved trees is ``_gate_tables.py``).
+  the passer's whole observation, and that with the simulator's whole state (every body's heading and
+  velocity): what a gate that sees more than the 9 bits could reach without knowing an episode's future (the analysis of saved trees is ``_gate_tables.py``).
 * ``--mismatch``: the gate's reconstructed V_receive vs the receive module on the receiver's own view.
 * ``--diagnostics``: per-decision discrimination of the values (pass reception by the intended
   receiver vs the V_pass bit; dribble-shoot scoring vs the V_shoot bit), from random play and from
@@ -195,10 +195,28 @@ def eval_policy(env, team, policy, trials, seed, seeds="eval"):
             "shoot_share": acts["dribble_shoot"] / max(1, sum(acts.values()))}
 
 
+def world_view(env, infos, passer):
+    """The simulator's whole state in the passer's frame, beyond what it observes: for the passer, its
+    receivers in receiver order, the defenders nearest first and the ball, each body's heading, x, y,
+    vx, vy and turn rate relative to the passer; then the passer's own field pose (63 numbers)."""
+    from envs.offense5on4 import AGENT_BODY, BALL, DEF
+    s = np.array(env.world.s, dtype=float)            # rows: heading, x, y, vx, vy, turn rate
+    i = AGENT_BODY[passer]
+    th, x, y = s[i, :3]
+    c, sn = np.cos(th), np.sin(th)
+    others = [AGENT_BODY[a] for a in infos[passer]["receivers"]]
+    others += sorted(DEF, key=lambda j: (s[j, 1] - x) ** 2 + (s[j, 2] - y) ** 2)
+    rows = s[[i] + others + [BALL]]
+    dx, dy, vx, vy = rows[:, 1] - x, rows[:, 2] - y, rows[:, 3], rows[:, 4]
+    rel = np.stack([(rows[:, 0] - th + np.pi) % (2 * np.pi) - np.pi, c * dx + sn * dy, -sn * dx + c * dy,
+                    c * vx + sn * vy, -sn * vx + c * vy, rows[:, 5]], 1)
+    return np.concatenate([rel.ravel(), [x, y, th]])
+
+
 def rollout(env, team, seed, prefix, cont, trace=False, noise_seed=None):
     """Reset with env seed ``seed``, play the actions ``prefix``, then ``cont`` (policy on raw values)
-    to the end. Returns (outcome, n_decisions, trace of (values, action, the passer's observation) if
-    asked, final world state, passes).
+    to the end. Returns (outcome, n_decisions, trace of (values, action, the passer's observation,
+    ``world_view``) if asked, final world state, passes).
     ``noise_seed``: after the reset (the scene is drawn by then) the env's generator, whose only later
     use is the shots' aim errors (sensor noise is off), is replaced by ``default_rng(noise_seed)``:
     the same scene with other shot-noise draws."""
@@ -213,7 +231,7 @@ def rollout(env, team, seed, prefix, cont, trace=False, noise_seed=None):
         v = team.behaviours.values(obs[p], True) if (k >= len(prefix) or trace) else None
         a = prefix[k] if k < len(prefix) else int(cont(v))
         if trace:
-            tr.append((v, a, obs[p].copy()))
+            tr.append((v, a, obs[p].copy(), world_view(env, infos, p)))
         obs, _, _, _, infos = env.step({ag: (a if ag == p else 0) for ag in env.agents})
         info = infos[p]
         k += 1
@@ -245,7 +263,7 @@ def oracle(env, team, trials, seed, depth, cont):
     for k in range(trials):
         es = eval_episode_seed(seed, k)
         base_out, n, tr, _, _ = rollout(env, team, es, [], cont, trace=True)
-        base_actions = [a for _, a, _ in tr]
+        base_actions = [a for _, a, *_ in tr]
         if base_out == "success":
             out["success"] += 1
             where["cont itself"] += 1
@@ -302,12 +320,13 @@ def fair_oracle(env, team, trials, seed, depth, cont, samples):
 def collect_tree(env, team, trials, seed, path):
     """All 25 two-decision sequences (then always dribble-shoot) of each episode, exact (the episode's
     own shot-noise draws): success[k, a0, a1], and at decision 0 and at decision 1 after a0 (NaN if a0
-    ended the episode) the 9 values (V0[k], V1[k, a0]), the modules' 39 input features (F0, F1) and the
-    passer's whole observation (O0, O1). Saved to ``path`` (npz)."""
+    ended the episode) the 9 values (V0[k], V1[k, a0]), the modules' 39 input features (F0, F1), the
+    passer's whole observation (O0, O1) and the simulator's state in its frame (``world_view``: W0, W1).
+    Saved to ``path`` (npz)."""
     n_obs = env.observation_space(env.possible_agents[0]).shape[0]
     succ = np.zeros((trials, 5, 5), dtype=np.int8)
-    V0, F0, O0 = np.zeros((trials, 9)), np.zeros((trials, 39)), np.zeros((trials, n_obs))
-    V1, F1, O1 = np.full((trials, 5, 9), np.nan), np.full((trials, 5, 39), np.nan), np.full((trials, 5, n_obs), np.nan)
+    V0, F0, O0, W0 = np.zeros((trials, 9)), np.zeros((trials, 39)), np.zeros((trials, n_obs)), np.zeros((trials, 63))
+    V1, F1, O1, W1 = (np.full((trials, 5, m), np.nan) for m in (9, 39, n_obs, 63))
     for k in range(trials):
         es = eval_episode_seed(seed, k)
         for a0 in range(5):
@@ -315,13 +334,15 @@ def collect_tree(env, team, trials, seed, path):
                 o, n, tr, _, _ = rollout(env, team, es, [a0, a1], p_shoot, trace=True)
                 succ[k, a0, a1] = o == "success"
                 if a1 == 0:   # the first two decisions' inputs do not depend on a1
-                    V0[k], O0[k], F0[k] = tr[0][0], tr[0][2], module_features(team, tr[0][2])
+                    v, _, o, w = tr[0]
+                    V0[k], O0[k], W0[k], F0[k] = v, o, w, module_features(team, o)
                     if n > 1:
-                        V1[k, a0], O1[k, a0], F1[k, a0] = tr[1][0], tr[1][2], module_features(team, tr[1][2])
+                        v, _, o, w = tr[1]
+                        V1[k, a0], O1[k, a0], W1[k, a0], F1[k, a0] = v, o, w, module_features(team, o)
                 if n == 1:  # a0 ended the episode: a1 is irrelevant
                     succ[k, a0, :] = succ[k, a0, a1]
                     break
-    np.savez(path, success=succ, V0=V0, V1=V1, F0=F0, F1=F1, O0=O0, O1=O1)
+    np.savez(path, success=succ, V0=V0, V1=V1, F0=F0, F1=F1, O0=O0, O1=O1, W0=W0, W1=W1)
     return path
 
 
@@ -543,8 +564,11 @@ def main(argv=None) -> None:
             print(f"  {key:45s} {val[0]:.3f} / {val[1]:.3f}")
         if "O0" in d:   # trees collected with the inputs at both decisions
             inputs = {"the raw 9 values": ("V0", "V1"), "the modules' 39 features": ("F0", "F1"),
-                      "the passer's observation and the 39 features": ("O0", "F0", "O1", "F1")}
+                      "the passer's observation and the 39 features": ("O0", "F0", "O1", "F1"),
+                      "those and the simulator's whole state": ("O0", "F0", "W0", "O1", "F1", "W1")}
             for name, keys in inputs.items():
+                if not all(k in d for k in keys):   # trees collected before they held the world state
+                    continue
                 h = len(keys) // 2
                 X0 = np.concatenate([d[k] for k in keys[:h]], axis=-1)
                 X1 = np.concatenate([d[k] for k in keys[h:]], axis=-1)

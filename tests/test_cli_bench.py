@@ -172,3 +172,35 @@ def test_gate_bounds_learned_gate_sees_what_its_inputs_tell():
     blind = tables.learned_bounds(success, np.zeros((n, 1)), np.where(np.isnan(X1), np.nan, 0.0))
     assert blind["1 decision then shoot (held-out)"] == 0.5
     assert blind["2 decisions then shoot (held-out)"] == 0.5
+
+
+def test_gate_bounds_world_view_is_the_scene_in_the_passers_frame():
+    """``world_view`` (gate_bounds --collect): every body's heading, position, velocity and turn rate relative
+    to the passer, in its frame; receivers in the passer's receiver order, defenders nearest first."""
+    import math
+    from envs import offense5on4_v0
+    gate_bounds = _benchmark_module("gate_bounds")
+    reach = 0.25 + 0.11 + 0.01                                  # where a held ball sits
+    passer = (-4.0, 0.0, math.pi / 2)                          # facing +y
+    mates = [(-1.0, 3.0, math.pi), (-6.0, 4.0, 0.0), (-6.0, -4.0, 0.0), (-1.0, -3.0, math.pi)]
+    defence = [(7.0, 5.0, math.pi), (2.0, -5.0, math.pi), (5.0, 5.5, math.pi), (5.0, -5.5, math.pi)]
+    env = offense5on4_v0.parallel_env()
+    _, infos = env.reset(seed=0, options={"scene": {"offense": [passer, *mates], "defense": defence,
+                                                     "ball": (-4.0, reach)}})
+    assert infos["offense_0"]["passer"]
+    w = gate_bounds.world_view(env, infos, "offense_0")
+    rows = w[:60].reshape(10, 6)
+
+    def relative(x, y, th):                                     # a field pose seen from the passer
+        dx, dy = x - passer[0], y - passer[1]
+        return [(th - passer[2] + math.pi) % (2 * math.pi) - math.pi, dy, -dx]
+
+    np.testing.assert_allclose(rows[0], 0, atol=1e-9)
+    for k, name in enumerate(infos["offense_0"]["receivers"]):
+        np.testing.assert_allclose(rows[1 + k, :3], relative(*mates[int(name[-1]) - 1]), atol=1e-6)
+    for k, pose in enumerate(sorted(defence, key=lambda p: math.dist(p[:2], passer[:2]))):
+        np.testing.assert_allclose(rows[5 + k, :3], relative(*pose), atol=1e-6)
+    np.testing.assert_allclose(rows[9, 1:3], [reach, 0.0], atol=1e-6)
+    np.testing.assert_allclose(rows[:, 3:], 0, atol=1e-9)        # nothing moves before the first step
+    np.testing.assert_allclose(w[60:], passer, atol=1e-9)
+    env.close()
