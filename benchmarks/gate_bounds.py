@@ -27,7 +27,9 @@ episode. Also:
   plus held-out kNN on the raw 9 values and on the modules' 39 continuous input features, and gates
   *learned* (gradient-boosted trees, fitted Q over two decisions) over the raw values, the features,
   the passer's whole observation, and that with the simulator's whole state (every body's heading and
-  velocity): what a gate that sees more than the 9 bits could reach without knowing an episode's future (the analysis of saved trees is ``_gate_tables.py``).
+  velocity): what a gate that sees more than the 9 bits could reach without knowing an episode's
+  future. The replays, oracles and trees are ``_gate_replay.py``; the analysis of saved trees is
+  ``_gate_tables.py``.
 * ``--mismatch``: the gate's reconstructed V_receive vs the receive module on the receiver's own view.
 * ``--diagnostics``: per-decision discrimination of the values (pass reception by the intended
   receiver vs the V_pass bit; dribble-shoot scoring vs the V_shoot bit), from random play and from
@@ -44,7 +46,6 @@ first if missing, which takes minutes). Run (or ``mas bench gate_bounds ...``):
 from __future__ import annotations
 
 import argparse
-import copy
 import json
 import sys
 import time
@@ -63,6 +64,8 @@ from trainers.evaluate import eval_episode_seed  # noqa: E402
 from trainers.games import make_env  # noqa: E402
 from trainers.tabular import episode_seed  # noqa: E402
 from trainers.experiments import gate as G  # noqa: E402
+from _gate_replay import (check_replay, collect_tree, fair_oracle, jitter_oracle, oracle, p_shoot,  # noqa: E402
+                          start_features)
 from _gate_tables import auc, knn_bounds, learned_bounds, table_bounds  # noqa: E402
 
 SHOOT = G.SHOOT
@@ -76,10 +79,6 @@ TH = {"pass": 0.7, "shot": 0.2, "recv": 0.1}
 
 def bits(v):
     return ([int(x >= TH["pass"]) for x in v[:4]], int(v[4] >= TH["shot"]), [int(x >= TH["recv"]) for x in v[5:9]])
-
-
-def p_shoot(v):
-    return SHOOT
 
 
 def p_best_pass(v):
@@ -195,157 +194,6 @@ def eval_policy(env, team, policy, trials, seed, seeds="eval"):
             "shoot_share": acts["dribble_shoot"] / max(1, sum(acts.values()))}
 
 
-def world_view(env, infos, passer):
-    """The simulator's whole state in the passer's frame, beyond what it observes: for the passer, its
-    receivers in receiver order, the defenders nearest first and the ball, each body's heading, x, y,
-    vx, vy and turn rate relative to the passer; then the passer's own field pose (63 numbers)."""
-    from envs.offense5on4 import AGENT_BODY, BALL, DEF
-    s = np.array(env.world.s, dtype=float)            # rows: heading, x, y, vx, vy, turn rate
-    i = AGENT_BODY[passer]
-    th, x, y = s[i, :3]
-    c, sn = np.cos(th), np.sin(th)
-    others = [AGENT_BODY[a] for a in infos[passer]["receivers"]]
-    others += sorted(DEF, key=lambda j: (s[j, 1] - x) ** 2 + (s[j, 2] - y) ** 2)
-    rows = s[[i] + others + [BALL]]
-    dx, dy, vx, vy = rows[:, 1] - x, rows[:, 2] - y, rows[:, 3], rows[:, 4]
-    rel = np.stack([(rows[:, 0] - th + np.pi) % (2 * np.pi) - np.pi, c * dx + sn * dy, -sn * dx + c * dy,
-                    c * vx + sn * vy, -sn * vx + c * vy, rows[:, 5]], 1)
-    return np.concatenate([rel.ravel(), [x, y, th]])
-
-
-def rollout(env, team, seed, prefix, cont, trace=False, noise_seed=None):
-    """Reset with env seed ``seed``, play the actions ``prefix``, then ``cont`` (policy on raw values)
-    to the end. Returns (outcome, n_decisions, trace of (values, action, the passer's observation,
-    ``world_view``) if asked, final world state, passes).
-    ``noise_seed``: after the reset (the scene is drawn by then) the env's generator, whose only later
-    use is the shots' aim errors (sensor noise is off), is replaced by ``default_rng(noise_seed)``:
-    the same scene with other shot-noise draws."""
-    obs, infos = env.reset(seed=seed)
-    if noise_seed is not None:
-        env._np_random = np.random.default_rng(noise_seed)
-    k = 0
-    tr = []
-    info = {}
-    while env.agents:
-        p = next(a for a in env.agents if infos[a]["passer"])
-        v = team.behaviours.values(obs[p], True) if (k >= len(prefix) or trace) else None
-        a = prefix[k] if k < len(prefix) else int(cont(v))
-        if trace:
-            tr.append((v, a, obs[p].copy(), world_view(env, infos, p)))
-        obs, _, _, _, infos = env.step({ag: (a if ag == p else 0) for ag in env.agents})
-        info = infos[p]
-        k += 1
-    return info["outcome"], k, tr, np.array(env.world.s, dtype=float).copy(), int(info["passes"])
-
-
-def check_replay(env, team, trials, seed):
-    """Replays of (seed, action sequence) from reset must match the original exactly."""
-    bad = 0
-    rng = np.random.default_rng(7)
-    for k in range(trials):
-        es = eval_episode_seed(seed, k)
-        acts = [int(x) for x in rng.integers(5, size=40)]
-        o1, n1, _, s1, _ = rollout(env, team, es, acts, p_shoot)
-        o2, n2, _, s2, _ = rollout(env, team, es, acts[:n1], p_shoot)
-        if o1 != o2 or n1 != n2 or not np.array_equal(s1, s2):
-            bad += 1
-    return bad
-
-
-def oracle(env, team, trials, seed, depth, cont):
-    """At each decision along the continuation's trajectory, try every behaviour sequence of length
-    ``depth`` then ``cont``; success if any scores (see the module docstring)."""
-    import itertools
-    out = Counter()
-    where = Counter()   # at which decision index the first successful branch was found
-    first_action = Counter()
-    combos = list(itertools.product(range(5), repeat=depth))
-    for k in range(trials):
-        es = eval_episode_seed(seed, k)
-        base_out, n, tr, _, _ = rollout(env, team, es, [], cont, trace=True)
-        base_actions = [a for _, a, *_ in tr]
-        if base_out == "success":
-            out["success"] += 1
-            where["cont itself"] += 1
-            continue
-        found = None
-        for d in range(n):
-            pre = base_actions[:d]
-            for c in combos:
-                if tuple(base_actions[d:d + depth]) == c:
-                    continue  # that is the continuation's own trajectory: known not to score
-                o, *_ = rollout(env, team, es, pre + list(c), cont)
-                if o == "success":
-                    found = (d, c)
-                    break
-            if found:
-                break
-        if found:
-            out["success"] += 1
-            where[f"decision {found[0]}"] += 1
-            first_action[found[1][0]] += 1
-        else:
-            out[base_out] += 1
-    n = trials
-    return {"success": out["success"] / n, "failure": out["failure"] / n, "draw": out["draw"] / n,
-            "found_at": dict(where), "first_branch_action": {G.ACTIONS[a]: c for a, c in sorted(first_action.items())}}
-
-
-def fair_oracle(env, team, trials, seed, depth, cont, samples):
-    """Open-loop planner that knows the full start state but not the shot noise: for each episode, the
-    best over all 5**depth first-decision sequences (then ``cont``) of the success rate over
-    ``samples`` shot-noise draws; the mean of that max is its success rate (an upper bound for gates
-    that decide the first ``depth`` behaviours and then follow ``cont``)."""
-    import itertools
-    combos = list(itertools.product(range(5), repeat=depth))
-    best, base, best_seq = [], [], Counter()
-    for k in range(trials):
-        es = eval_episode_seed(seed, k)
-        scores = []
-        for c in combos:
-            wins = sum(rollout(env, team, es, list(c), cont, noise_seed=(k, j, 0x5EED))[0] == "success"
-                       for j in range(samples))
-            scores.append(wins / samples)
-        base.append(scores[combos.index((SHOOT,) * depth)])
-        i = int(np.argmax(scores))
-        best.append(scores[i])
-        best_seq["+".join(G.ACTIONS[a] for a in combos[i]) if scores[i] > 0 else "none"] += 1
-    return {"success (E max over sequences)": float(np.mean(best)),
-            "always-shoot under the same noise draws": float(np.mean(base)),
-            "episodes with P(success) > 0 for some sequence": float(np.mean(np.array(best) > 0)),
-            "episodes with P(success) >= 0.5 for some sequence": float(np.mean(np.array(best) >= 0.5)),
-            "best first sequence": dict(best_seq.most_common(8))}
-
-
-def collect_tree(env, team, trials, seed, path):
-    """All 25 two-decision sequences (then always dribble-shoot) of each episode, exact (the episode's
-    own shot-noise draws): success[k, a0, a1], and at decision 0 and at decision 1 after a0 (NaN if a0
-    ended the episode) the 9 values (V0[k], V1[k, a0]), the modules' 39 input features (F0, F1), the
-    passer's whole observation (O0, O1) and the simulator's state in its frame (``world_view``: W0, W1).
-    Saved to ``path`` (npz)."""
-    n_obs = env.observation_space(env.possible_agents[0]).shape[0]
-    succ = np.zeros((trials, 5, 5), dtype=np.int8)
-    V0, F0, O0, W0 = np.zeros((trials, 9)), np.zeros((trials, 39)), np.zeros((trials, n_obs)), np.zeros((trials, 63))
-    V1, F1, O1, W1 = (np.full((trials, 5, m), np.nan) for m in (9, 39, n_obs, 63))
-    for k in range(trials):
-        es = eval_episode_seed(seed, k)
-        for a0 in range(5):
-            for a1 in range(5):
-                o, n, tr, _, _ = rollout(env, team, es, [a0, a1], p_shoot, trace=True)
-                succ[k, a0, a1] = o == "success"
-                if a1 == 0:   # the first two decisions' inputs do not depend on a1
-                    v, _, o, w = tr[0]
-                    V0[k], O0[k], W0[k], F0[k] = v, o, w, module_features(team, o)
-                    if n > 1:
-                        v, _, o, w = tr[1]
-                        V1[k, a0], O1[k, a0], W1[k, a0], F1[k, a0] = v, o, w, module_features(team, o)
-                if n == 1:  # a0 ended the episode: a1 is irrelevant
-                    succ[k, a0, :] = succ[k, a0, a1]
-                    break
-    np.savez(path, success=succ, V0=V0, V1=V1, F0=F0, F1=F1, O0=O0, O1=O1, W0=W0, W1=W1)
-    return path
-
-
 def view_mismatch(env, team, trials, seed):
     """The gate's V_receive (receive module on the passer's reconstruction of receiver i's view,
     ``Scene.seen_from``) against the same module on receiver i's *own* observation (what the module was
@@ -379,77 +227,6 @@ def view_mismatch(env, team, trials, seed):
             "mean goal-distance error est-own (not clipped)": (R[~far, 2] - R[~far, 3]).mean() if (~far).any() else float("nan"),
             "same receive state | passer clipped": R[far, 4].mean() if far.any() else float("nan"),
             "same receive state | not clipped": R[~far, 4].mean() if (~far).any() else float("nan")}
-
-
-def module_features(team, obs):
-    """The modules' continuous input features (before binning) on one passer observation: 4 x pass (4),
-    shot (3), 4 x reconstructed receive (5): 39 numbers."""
-    from mas.estimation import Scene, pass_features, receive_features, shot_features
-    L = team.behaviours.layout
-    sc = Scene(obs, L)
-    f = [x for i in range(4) for x in pass_features(sc, i, L)] + list(shot_features(sc, L))
-    f += [x for i in range(4) for x in receive_features(sc.seen_from(i), L)]
-    return np.array(f, dtype=float)
-
-
-def start_features(env, team, trials, seed):
-    """``module_features`` at decision 0 of eval episodes 0..trials-1 (trees collected before they held F0)."""
-    F = []
-    for k in range(trials):
-        obs, infos = env.reset(seed=eval_episode_seed(seed, k))
-        p = next(a for a in env.agents if infos[a]["passer"])
-        F.append(module_features(team, obs[p]))
-    return np.array(F, dtype=float)
-
-
-def jitter_oracle(env, team, trials, seed, depth, cont, samples, sigma):
-    """Is the oracle's success structure or chaos? The start scene of each eval episode, read back
-    after the reset, replayed through ``reset(options={"scene": ...})`` with every robot and the ball
-    moved by N(0, sigma^2) m per axis and headings by N(0, sigma^2) rad (same env seed, so the same
-    shot-noise stream); per sequence the success rate over ``samples`` jitters. Reports the bound
-    E max over sequences, and how often the unjittered best sequence still scores when jittered."""
-    import itertools
-    combos = list(itertools.product(range(5), repeat=depth))
-    best, keep, base, zero_ok = [], [], [], 0
-    for k in range(trials):
-        es = eval_episode_seed(seed, k)
-        env.reset(seed=es)
-        gen = copy.deepcopy(env._np_random)  # the shot-noise stream as the seeded reset leaves it
-        st = np.array(env.world.s, dtype=float)
-        scene0 = {"offense": [(r[1], r[2], r[0]) for r in st[:5]], "defense": [(r[1], r[2], r[0]) for r in st[5:9]],
-                  "ball": (st[9][1], st[9][2])}
-        rng = np.random.default_rng((k, 0x7177))
-
-        def run(seq, scene):
-            obs, infos = env.reset(seed=es, options={"scene": scene})
-            env._np_random = copy.deepcopy(gen)  # a scene reset draws nothing: restore the same stream
-            j = 0
-            while env.agents:
-                p = next(a for a in env.agents if infos[a]["passer"])
-                a = seq[j] if j < len(seq) else int(cont(team.behaviours.values(obs[p], True)))
-                obs, _, _, _, infos = env.step({ag: (a if ag == p else 0) for ag in env.agents})
-                info = infos[p]
-                j += 1
-            return info["outcome"] == "success"
-
-        orig = [run(list(c), scene0) for c in combos]
-        zero_ok += int(orig == [rollout(env, team, es, list(c), cont)[0] == "success" for c in combos])
-        scenes = []
-        for _ in range(samples):
-            jit = lambda r: (r[0] + rng.normal(0, sigma), r[1] + rng.normal(0, sigma), r[2] + rng.normal(0, sigma))  # noqa
-            bx, by = scene0["ball"]
-            scenes.append({"offense": [jit(r) for r in scene0["offense"]], "defense": [jit(r) for r in scene0["defense"]],
-                           "ball": (bx + rng.normal(0, sigma), by + rng.normal(0, sigma))})
-        rates = [np.mean([run(list(c), sc) for sc in scenes]) for c in combos]
-        best.append(max(rates))
-        base.append(rates[combos.index((SHOOT,) * depth)])
-        if any(orig):
-            keep.append(rates[int(np.argmax(orig))])
-    return {"scene replay == seeded reset (episodes)": f"{zero_ok}/{trials}",
-            "unjittered oracle success": len(keep) / trials,
-            "jittered: E max over sequences": float(np.mean(best)),
-            "jittered: always shoot": float(np.mean(base)),
-            "P(oracle's sequence scores | jittered)": float(np.mean(keep)) if keep else float("nan")}
 
 
 def diagnostics(env, team, trials, seed, mode):
@@ -505,6 +282,38 @@ def diagnostics(env, team, trials, seed, mode):
     return res
 
 
+def print_rows(result: dict) -> None:
+    for key, val in result.items():
+        print(f"  {key:45s} {val:.3f}" if isinstance(val, float) else f"  {key:45s} {val}")
+
+
+def analyze_trees(path, env, team, seed) -> None:
+    """``--analyze``: the bounds of ``_gate_tables`` on the trees that ``collect_tree`` saved to ``path``."""
+    thr = [TH["pass"]] * 4 + [TH["shot"]] + [TH["recv"]] * 4
+    for name, n_values in (("configured thresholds", 9), ("without the receivers' values (32 states)", 5)):
+        print(name)
+        print_rows(table_bounds(path, thr, n_values=n_values))
+    d = np.load(path)
+    F = d["F0"] if "F0" in d else start_features(env, team, len(d["success"]), seed)
+    print("modules' 39 continuous input features at decision 0 (finer than the 9 values):")
+    for key, val in knn_bounds(F, d["success"].astype(float)).items():
+        print(f"  {key:45s} {val[0]:.3f} / {val[1]:.3f}")
+    print("the 9 values at decision 0, same kNN:")
+    for key, val in knn_bounds(d["V0"], d["success"].astype(float)).items():
+        print(f"  {key:45s} {val[0]:.3f} / {val[1]:.3f}")
+    inputs = {"the raw 9 values": ("V0", "V1"), "the modules' 39 features": ("F0", "F1"),
+              "the passer's observation and the 39 features": ("O0", "F0", "O1", "F1"),
+              "those and the simulator's whole state": ("O0", "F0", "W0", "O1", "F1", "W1")}
+    for name, keys in inputs.items():
+        if not all(k in d for k in keys):   # trees collected before they held these inputs
+            continue
+        h = len(keys) // 2
+        X0 = np.concatenate([d[k] for k in keys[:h]], axis=-1)
+        X1 = np.concatenate([d[k] for k in keys[h:]], axis=-1)
+        print(f"gate learned over {name} (gradient-boosted trees, 4 folds):")
+        print_rows(learned_bounds(d["success"], X0, X1))
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--config", default=str(ROOT / "configs" / "offense5on4.yaml"))
@@ -548,34 +357,7 @@ def main(argv=None) -> None:
         collect_tree(env, team, args.trials, seed, args.collect)
         print(f"collected {args.trials} episodes -> {args.collect}")
     if args.analyze:
-        thr = [TH["pass"]] * 4 + [TH["shot"]] + [TH["recv"]] * 4
-        for name, n_values in (("configured thresholds", 9), ("without the receivers' values (32 states)", 5)):
-            r = table_bounds(args.analyze, thr, n_values=n_values)
-            print(name)
-            for key, val in r.items():
-                print(f"  {key:45s} {val:.3f}" if isinstance(val, float) else f"  {key:45s} {val}")
-        d = np.load(args.analyze)
-        F = d["F0"] if "F0" in d else start_features(env, team, len(d["success"]), seed)
-        print("modules' 39 continuous input features at decision 0 (finer than the 9 values):")
-        for key, val in knn_bounds(F, d["success"].astype(float)).items():
-            print(f"  {key:45s} {val[0]:.3f} / {val[1]:.3f}")
-        print("the 9 values at decision 0, same kNN:")
-        for key, val in knn_bounds(d["V0"], d["success"].astype(float)).items():
-            print(f"  {key:45s} {val[0]:.3f} / {val[1]:.3f}")
-        if "O0" in d:   # trees collected with the inputs at both decisions
-            inputs = {"the raw 9 values": ("V0", "V1"), "the modules' 39 features": ("F0", "F1"),
-                      "the passer's observation and the 39 features": ("O0", "F0", "O1", "F1"),
-                      "those and the simulator's whole state": ("O0", "F0", "W0", "O1", "F1", "W1")}
-            for name, keys in inputs.items():
-                if not all(k in d for k in keys):   # trees collected before they held the world state
-                    continue
-                h = len(keys) // 2
-                X0 = np.concatenate([d[k] for k in keys[:h]], axis=-1)
-                X1 = np.concatenate([d[k] for k in keys[h:]], axis=-1)
-                r = learned_bounds(d["success"], X0, X1)
-                print(f"gate learned over {name} (gradient-boosted trees, 4 folds):")
-                for key, val in r.items():
-                    print(f"  {key:45s} {val:.3f}" if isinstance(val, float) else f"  {key:45s} {val}")
+        analyze_trees(args.analyze, env, team, seed)
     if args.policy.startswith("jitter"):
         name, _, cont = args.policy.partition(":")
         depth = int(name[len("jitter"):])

@@ -27,6 +27,7 @@ def test_bench_lists_and_runs_benchmarks(capsys):
     names = capsys.readouterr().out.split()
     assert "env_speed" in names
     assert "_gate_tables" not in names                 # a script's helper, not a benchmark
+    assert "_gate_replay" not in names
     main(["bench", "env_speed", "--decisions", "30", "--games", "pass3on1"])
     out = capsys.readouterr().out
     assert "frames/s" in out and "pass3on1" in out
@@ -175,11 +176,11 @@ def test_gate_bounds_learned_gate_sees_what_its_inputs_tell():
 
 
 def test_gate_bounds_world_view_is_the_scene_in_the_passers_frame():
-    """``world_view`` (gate_bounds --collect): every body's heading, position, velocity and turn rate relative
+    """``world_view`` (gate_bounds --collect, ``_gate_replay``): every body's heading, position, velocity and turn rate relative
     to the passer, in its frame; receivers in the passer's receiver order, defenders nearest first."""
     import math
     from envs import offense5on4_v0
-    gate_bounds = _benchmark_module("gate_bounds")
+    replay = _benchmark_module("_gate_replay")
     reach = 0.25 + 0.11 + 0.01                                  # where a held ball sits
     passer = (-4.0, 0.0, math.pi / 2)                          # facing +y
     mates = [(-1.0, 3.0, math.pi), (-6.0, 4.0, 0.0), (-6.0, -4.0, 0.0), (-1.0, -3.0, math.pi)]
@@ -188,7 +189,7 @@ def test_gate_bounds_world_view_is_the_scene_in_the_passers_frame():
     _, infos = env.reset(seed=0, options={"scene": {"offense": [passer, *mates], "defense": defence,
                                                      "ball": (-4.0, reach)}})
     assert infos["offense_0"]["passer"]
-    w = gate_bounds.world_view(env, infos, "offense_0")
+    w = replay.world_view(env, infos, "offense_0")
     rows = w[:60].reshape(10, 6)
 
     def relative(x, y, th):                                     # a field pose seen from the passer
