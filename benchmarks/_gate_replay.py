@@ -16,10 +16,8 @@ from collections import Counter
 
 import numpy as np
 
-from trainers.evaluate import eval_episode_seed
-from trainers.experiments import gate as G
-
-SHOOT = G.SHOOT
+from trainers.seeding import eval_episode_seed
+from trainers.algorithms.gate.behaviours import ACTIONS, SHOOT
 
 
 def p_shoot(v):
@@ -119,7 +117,7 @@ def oracle(env, team, trials, seed, depth, cont):
             out[base_out] += 1
     n = trials
     return {"success": out["success"] / n, "failure": out["failure"] / n, "draw": out["draw"] / n,
-            "found_at": dict(where), "first_branch_action": {G.ACTIONS[a]: c for a, c in sorted(first_action.items())}}
+            "found_at": dict(where), "first_branch_action": {ACTIONS[a]: c for a, c in sorted(first_action.items())}}
 
 
 def fair_oracle(env, team, trials, seed, depth, cont, samples):
@@ -139,7 +137,7 @@ def fair_oracle(env, team, trials, seed, depth, cont, samples):
         base.append(scores[combos.index((SHOOT,) * depth)])
         i = int(np.argmax(scores))
         best.append(scores[i])
-        best_seq["+".join(G.ACTIONS[a] for a in combos[i]) if scores[i] > 0 else "none"] += 1
+        best_seq["+".join(ACTIONS[a] for a in combos[i]) if scores[i] > 0 else "none"] += 1
     return {"success (E max over sequences)": float(np.mean(best)),
             "always-shoot under the same noise draws": float(np.mean(base)),
             "episodes with P(success) > 0 for some sequence": float(np.mean(np.array(best) > 0)),

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from trainers.experiments.gate import SHOOT
+from trainers.algorithms.gate.behaviours import SHOOT
 
 
 def _state(V, th):

@@ -32,10 +32,11 @@ sys.path.insert(0, str(ROOT))
 
 import mas  # noqa: E402
 from trainers.config import load_config  # noqa: E402
-from trainers.evaluate import eval_episode_seed  # noqa: E402
+from trainers.seeding import eval_episode_seed  # noqa: E402
 from trainers.games import make_env  # noqa: E402
 from trainers.reproduce.common import train_one  # noqa: E402
-from trainers.tabular import TabularTeam, episode_seed  # noqa: E402
+from trainers.algorithms.modular.team import TabularTeam
+from trainers.seeding import episode_seed  # noqa: E402
 
 PASSER, INTERCEPTOR = "passer_0", "interceptor_0"
 

@@ -2,7 +2,7 @@
 
 Plays hand-written gate policies that see only what the learned gate sees (the 9 behaviour values V,
 raw or binarized with the configured thresholds), on the evaluation seeds of ``mas eval``
-(``eval_episode_seed(config.seed, k)``), through ``trainers.experiments.gate.play`` itself (a
+(``eval_episode_seed(config.seed, k)``), through ``trainers.algorithms.gate.team.play`` itself (a
 duck-typed team whose "gate" is the policy), and reports success / failure / draw and passes per
 episode. Also:
 
@@ -60,15 +60,16 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))   # _gate_tables, also when run through mas bench
 
 from trainers.config import load_config  # noqa: E402
-from trainers.evaluate import eval_episode_seed  # noqa: E402
+from trainers.seeding import eval_episode_seed  # noqa: E402
 from trainers.games import make_env  # noqa: E402
-from trainers.tabular import episode_seed  # noqa: E402
-from trainers.experiments import gate as G  # noqa: E402
+from trainers.seeding import episode_seed  # noqa: E402
+from trainers.algorithms.gate.behaviours import SHOOT, load_or_pretrain  # noqa: E402
+from trainers.algorithms.gate.plugin import GATE_STREAM  # noqa: E402
+from trainers.algorithms.gate.tabular import TabularGate  # noqa: E402
+from trainers.algorithms.gate.team import GateTeam, make_team, play  # noqa: E402
 from _gate_replay import (check_replay, collect_tree, fair_oracle, jitter_oracle, oracle, p_shoot,  # noqa: E402
                           start_features)
 from _gate_tables import auc, knn_bounds, learned_bounds, table_bounds  # noqa: E402
-
-SHOOT = G.SHOOT
 
 
 # ------------------------------------------------------------------------------ policies
@@ -151,28 +152,26 @@ def policies() -> dict:
 
 
 # ------------------------------------------------------------------------------ playing
-class _Actor:
-    """Stands in for a ``Gate``: ``act(s, ...)`` returns the policy's action for the state
-    ``s`` = the raw value vector (what ``_PolicyTeam.state`` returns)."""
+class PolicyLearner:
+    """A gate learner that learns nothing: ``policy(values)`` of the 9 raw values (uniform random for
+    ``None``, from ``rng``)."""
 
-    def __init__(self, policy, rng):
+    def __init__(self, policy, rng=None):
         self.policy, self.rng = policy, rng
 
-    def act(self, s, epsilon=0.0, rng=None):
-        if self.policy is None:  # uniform random
+    def act(self, agent, features, epsilon=0.0, rng=None):
+        if self.policy is None:
             return int(self.rng.integers(5))
-        return int(self.policy(s))
+        return int(self.policy(list(features.values)))
+
+    def learn_episode(self, decisions):
+        pass
 
 
-class _PolicyTeam:
-    """Duck-typed ``GateTeam`` for ``gate.play``: ``state`` gives the 9 raw values, the gate is the policy."""
-
-    def __init__(self, team: G.GateTeam, policy, rng=None):
-        self.behaviours, self.algo = team.behaviours, team.algo
-        self.gates = {a: _Actor(policy, rng) for a in team.agents}
-
-    def state(self, obs):
-        return self.behaviours.values(obs, True)
+def policy_team(team: GateTeam, policy) -> GateTeam:
+    """``team``'s attackers and modules with ``policy`` as their gate (always the 9 values)."""
+    return GateTeam(team.algo.model_copy(update={"estimators": True}), team.behaviours, team.agents,
+                    lambda algo, spec: PolicyLearner(policy))
 
 
 def eval_policy(env, team, policy, trials, seed, seeds="eval"):
@@ -180,10 +179,12 @@ def eval_policy(env, team, policy, trials, seed, seeds="eval"):
     out = Counter()
     passes = steps = 0
     acts = Counter()
+    gated = policy_team(team, policy)
     for k in range(trials):
-        rng = np.random.default_rng((seed, k, G.GATE_STREAM, 1))
+        rng = np.random.default_rng((seed, k, GATE_STREAM, 1))
+        gated.learner.rng = rng
         es = eval_episode_seed(seed, k) if seeds == "eval" else episode_seed(seed, k)
-        rec = G.play(env, _PolicyTeam(team, policy, rng), es, rng, 0.0, learn=False)
+        rec = play(env, gated, es, rng, 0.0, learn=False)
         out[rec["outcome"]] += 1
         passes += rec["passes"]
         steps += rec["steps"]
@@ -339,9 +340,9 @@ def main(argv=None) -> None:
     if args.list:
         print("\n".join(["random"] + list(P)))
         return
-    snap, path, _ = G.load_or_pretrain(config, log=lambda m: print(m, file=sys.stderr))
+    snap, path, _ = load_or_pretrain(config, log=lambda m: print(m, file=sys.stderr))
     env = make_env(config.game)
-    team = G.make_team(config.algo, env, snap)
+    team = make_team(config.algo, env, snap, TabularGate)
     seed = config.seed
     print(f"modules {path}; thresholds {TH}; seed {seed}; trials {args.trials}; seeds {args.seeds}")
     t0 = time.time()

@@ -49,7 +49,7 @@ DECISIONS = 10   # timeline length
 
 
 def _team(config, env, seed, snapshot=None):
-    from trainers.tabular import TabularTeam
+    from trainers.algorithms.modular.team import TabularTeam
     team = TabularTeam(env, config.algo.learners, seed)
     if snapshot is not None:
         team.load(copy.deepcopy(snapshot[0]))
@@ -65,7 +65,7 @@ def _stage3(config, env, seed, snapshot, mode, own, timeline=False, reveal_at=No
     acts on the side's own module from the trial's K-th decision on (epsilon-greedy as the selected module
     does), on the gate's choice before it."""
     from mas.selection import mixture_weights
-    from trainers.tabular import episode_seed
+    from trainers.seeding import episode_seed
 
     team = _team(config, env, seed, snapshot)
     agent = team.agents["passer_0"]
@@ -143,7 +143,7 @@ def run_seed(seed: int, timeline: bool, overrides: list[str], reveal_at: tuple[i
     """Stages 1-2 once, then stage 3 in every mode; a worker-process entry point."""
     from trainers.config import load_config
     from trainers.games import make_env
-    from trainers.tabular import episode_seed
+    from trainers.seeding import episode_seed
 
     config = load_config(str(CONFIG), ["logging.tensorboard=false", *overrides])
     env = make_env(config.game)

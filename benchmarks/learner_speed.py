@@ -40,7 +40,8 @@ sys.path.insert(0, str(ROOT))
 
 from trainers.config import load_config  # noqa: E402
 from trainers.games import make_env  # noqa: E402
-from trainers.tabular import TabularTeam, episode_seed  # noqa: E402
+from trainers.algorithms.modular.team import TabularTeam
+from trainers.seeding import episode_seed  # noqa: E402
 from mas import ModularAgent  # noqa: E402
 
 

@@ -63,21 +63,36 @@ def load(config_path: Path, trials: int, seed: int = 0, sets=()):
 
 
 def train(config_path: Path, trials: int, options, seed: int = 0, sets=()) -> dict:
-    from trainers.distributed import run
-    from trainers.registry import RunContext
+    """A run through the runner, timed by a :class:`~trainers.distributed.probe.TimingProbe`."""
+    from trainers.distributed import train as train_run
+    from trainers.distributed.probe import TimingProbe
+    from trainers.registry import get_algo
     from trainers.reproduce.common import records
-    from trainers.run_dir import MetricsLogger, make_run_dir
+    from trainers.run_dir import MetricsLogger, RunContext, make_run_dir
 
     config = load(config_path, trials, seed, sets)
+    probe = TimingProbe()
     with tempfile.TemporaryDirectory() as tmp:
         path = make_run_dir(config, Path(tmp) / "run")
         with MetricsLogger(path, tensorboard=False) as logger:
             t0 = time.perf_counter()
-            out = run(config, RunContext(path, logger), options)
+            out = train_run(get_algo(config.algo.name), config, RunContext(path, logger), options, probe=probe)
             out["total_s"] = time.perf_counter() - t0
         out["records"] = records(path)
+    out.update(timings(probe))
     out["frames"] = [rec["frames"] for rec in out["records"]]
     return out
+
+
+def timings(probe) -> dict:
+    """The probe's figures under the names this benchmark reads."""
+    merge = [probe.wall["apply"] + probe.wall["publish"], probe.cpu["apply"] + probe.cpu["publish"]]
+    return {"steady_from_s": probe.steady_from_s, "steady_from_trial": probe.steady_from_trial,
+            "play_s": probe.totals["play_s"], "load_s": probe.totals["load_s"],
+            "load_cpu_s": probe.totals["load_cpu_s"], "apply_s": probe.wall["apply"],
+            "apply_cpu_s": probe.cpu["apply"], "merge_s": merge[0], "merge_cpu_s": merge[1],
+            "wait_s": probe.wall["wait"], "driver_cpu_s": probe.driver_cpu_s,
+            "checkpoints": probe.count["checkpoint"], "checkpoint_cpu_s": probe.cpu["checkpoint"]}
 
 
 def train_in_process(config_path: Path, trials: int, batch: int, seed: int = 0, sets=()) -> dict:
@@ -88,18 +103,18 @@ def train_in_process(config_path: Path, trials: int, batch: int, seed: int = 0, 
     import pickle
 
     from trainers.distributed import Options
-    from trainers.distributed.program import program_for
     from trainers.distributed.workers import Worker
+    from trainers.registry import get_algo
     from trainers.reproduce.common import records
     from trainers.run_dir import MetricsLogger, make_run_dir
 
     config = load(config_path, trials, seed, sets)
     lag = Options(batch=batch, max_staleness=batch).lag(2)
-    program = program_for(config)
+    program = get_algo(config.algo.name)
     with tempfile.TemporaryDirectory() as tmp:
         path = make_run_dir(config, Path(tmp) / "run")
         shared = program.setup(config, path)
-        worker = Worker(config.model_dump(mode="json"), shared)
+        worker = Worker(program, config.model_dump(mode="json"), shared)
         env = program.make_env(config, playing=False)
         master = program.master(config, env, shared)
         trial_log = program.trial_log(config)
@@ -174,17 +189,18 @@ def steady_fps(out: dict) -> float:
 def call_overhead(config_path: Path, n: int = 300) -> float:
     import ray
 
-    from trainers.distributed.program import program_for
     from trainers.distributed.workers import remote_worker_class
+    from trainers.registry import get_algo
 
     config = load(config_path, 1)
+    algorithm = get_algo(config.algo.name)
     with tempfile.TemporaryDirectory() as tmp:
-        shared = program_for(config).setup(config, Path(tmp))
-    actor = remote_worker_class(0).remote(config.model_dump(mode="json"), ray.put(shared))
-    ray.get(actor.ping.remote())
+        shared = algorithm.setup(config, Path(tmp))
+    actor = remote_worker_class(0).remote(algorithm, config.model_dump(mode="json"), ray.put(shared))
+    ray.get(actor.pid.remote())
     t0 = time.perf_counter()
-    for _ in range(n):  # sequential round trips on purpose: the latency of one call
-        ray.get(actor.ping.remote())
+    for _ in range(n):  # sequential round trips of a near-empty call on purpose: the latency of one call
+        ray.get(actor.pid.remote())
     dt = (time.perf_counter() - t0) / n
     ray.kill(actor)
     return dt
@@ -332,7 +348,7 @@ def main(argv=None) -> dict:
 
     import ray
 
-    from trainers.distributed.learner import runtime_env
+    from trainers.distributed.ray_pool import runtime_env
 
     load_before = os.getloadavg()[0]
     ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False, runtime_env=runtime_env())

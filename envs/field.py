@@ -34,14 +34,6 @@ class FieldSpec:
     def half_width(self) -> float:
         return self.width / 2.0
 
-    def in_field(self, x: float, y: float) -> bool:
-        """True while a point is on or inside the outer lines."""
-        return abs(x) <= self.half_length and abs(y) <= self.half_width
-
-    def goal_centre(self, side: int) -> tuple[float, float]:
-        """Centre of the goal mouth; side +1 is the blue goal (+x), -1 the yellow goal (-x)."""
-        return (side * self.half_length, 0.0)
-
     def in_goal(self, x: float, y: float) -> int:
         """+1 if a point is inside the blue goal, -1 inside the yellow goal, 0 otherwise."""
         if abs(y) < self.goal_width / 2.0 and self.half_length < abs(x) <= self.half_length + self.goal_depth:
@@ -63,8 +55,3 @@ class FieldSpec:
         if abs(x - front_x) <= abs(y - edge_y):
             return front_x, y
         return x, edge_y
-
-    def clamp(self, x: float, y: float, inset: float = 0.0) -> tuple[float, float]:
-        """Clamp a point into the field, `inset` metres inside the lines."""
-        hx, hy = self.half_length - inset, self.half_width - inset
-        return min(max(x, -hx), hx), min(max(y, -hy), hy)

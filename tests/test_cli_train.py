@@ -207,10 +207,13 @@ def test_every_random_config_trains(tmp_path, name):
     assert [json.loads(line)["trial"] for line in lines] == [0, 1]
 
 
-def test_ray_flags_for_a_one_process_algorithm_exit_2_before_a_run_folder(in_tmp, capsys):
-    code, err = run_main(["train", PASS, "--workers", "2", "--run-dir", "r"], capsys)
-    assert code == 2 and "'random' runs in one process only" in err
-    assert not (in_tmp / "r").exists()
+def test_an_algorithm_that_learns_nothing_runs_in_process_by_default(in_tmp, capsys):
+    """``random`` has nothing to circulate: no Ray unless asked (the algorithm contract runs it on Ray)."""
+    import ray
+
+    code, err = run_main(["train", PASS, "--run-dir", "r", "--set", "trials=3"], capsys)
+    assert code == 0 and "mas train: in-process, 0 workers" in err and not ray.is_initialized()
+    assert len((in_tmp / "r" / "metrics.jsonl").read_text().splitlines()) == 3
 
 
 def test_plain_train_of_a_learning_algorithm_runs_on_an_embedded_local_ray(tmp_path, capsys):

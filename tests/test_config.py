@@ -9,8 +9,10 @@ import pytest
 from pydantic import Field
 
 from trainers import registry
-from trainers.config import (AlgoConfig, ConfigError, ExperimentConfig, dump_config, load_config,
-                             validate_config)
+from trainers.algorithms.random_policy import RandomAlgorithm
+from trainers.config import dump_config, load_config, validate_config
+from trainers.errors import ConfigError
+from trainers.schema import AlgoConfig, ExperimentConfig
 from trainers.games import GAME_MODULES, GameName
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
@@ -121,18 +123,26 @@ class ToyConfig(AlgoConfig):
     lr: float = Field(0.1, gt=0, description="step size")
 
 
+class Toy(RandomAlgorithm):
+    name = "toy"
+    config = ToyConfig
+
+
 def test_registering_an_algorithm_adds_it_to_the_schema(monkeypatch):
     monkeypatch.setattr(registry, "_ALGOS", dict(registry._ALGOS))
-    registry.register_algo("toy", ToyConfig, lambda config, ctx: None)
+    registry.register(Toy())
     assert "toy" in registry.algo_names() and "random" in registry.algo_names()
     config = load_config(PASS, ["algo.name=toy", "algo.lr=0.5"])
     assert isinstance(config.algo, ToyConfig) and config.algo.lr == 0.5
     assert error_of(overrides=["algo.name=toy", "algo.lr=-1"]).startswith("algo.lr: Input should be greater")
     assert error_of(overrides=["algo.lr=0.5"]).startswith("algo.lr: unknown key")  # still random
     with pytest.raises(ValueError, match="already registered"):
-        registry.register_algo("toy", type("Other", (ToyConfig,), {}), lambda config, ctx: None)
+        registry.register(Toy())   # another algorithm of the same name
     with pytest.raises(ValueError, match="must default to 'other'"):
-        registry.register_algo("other", ToyConfig, lambda config, ctx: None)
+        registry.register(type("Other", (Toy,), {"name": "other"})())
+    registry.unregister("toy")
+    assert "toy" not in registry.algo_names()
+    assert error_of(overrides=["algo.name=toy"]).startswith("algo.name: unknown algorithm 'toy'")
 
 
 def test_validate_config_accepts_a_plain_dict():

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import pickle
 import signal
 import subprocess
 import sys
@@ -15,15 +16,14 @@ import numpy as np
 import pytest
 
 import mas
-from trainers.config import load_config
-from trainers.distributed import Options, checkpoint as ckpt
-from trainers.distributed import run as run_distributed
+from trainers.algorithms.modular.plugin import apply_trials
+from trainers.algorithms.modular.team import TabularTeam
 from trainers.cli import main as dmain
-from trainers.distributed.program import apply_trial
+from trainers.config import load_config
+from trainers.distributed import Options, checkpoint as ckpt, train
 from trainers.distributed.workers import Worker
-from trainers.registry import RunContext
-from trainers.run_dir import MetricsLogger, make_run_dir
-from trainers.tabular import TabularTeam
+from trainers.registry import get_algo
+from trainers.run_dir import MetricsLogger, RunContext, make_run_dir
 
 ROOT = Path(__file__).resolve().parents[1]
 CFG = str(ROOT / "configs" / "pass3on1_multi_schedule.yaml")
@@ -50,45 +50,58 @@ def same(x, y) -> bool:
     return x == y
 
 
+MODULAR = get_algo("modular")
+
+
 def train_in_process(run: Path, trials: int, options: Options) -> dict:
     config = load_config(CFG, [f"trials={trials}", *TINY])
     make_run_dir(config, run)
     with MetricsLogger(run, tensorboard=False) as logger:
-        return run_distributed(config, RunContext(run, logger), options)
+        return train(MODULAR, config, RunContext(run, logger), options)
+
+
+def play_single_process(config, trials: int) -> tuple[list[dict], dict]:
+    """The paper's single-process learner, written out: one team, one action stream, learning as it plays."""
+    from trainers.algorithms.modular.plugin import record
+    from trainers.games import make_env
+    from trainers.seeding import episode_seed
+
+    env = make_env(config.game)
+    team = TabularTeam(env, config.algo.learners, config.seed)
+    recs = [record(k, team.play_episode(env, episode_seed(config.seed, k), options={"trial": k}))
+            for k in range(trials)]
+    env.close()
+    return recs, team.export()
 
 
 def test_workers0_is_exactly_the_single_process_run(tmp_path):
-    from trainers.registry import get_algo
-
-    config = load_config(CFG, ["trials=16", *TINY])  # the algorithm's own run (what mas reproduce calls)
-    make_run_dir(config, tmp_path / "single")
-    with MetricsLogger(tmp_path / "single", tensorboard=False) as logger:
-        get_algo("modular").run(config, RunContext(tmp_path / "single", logger))
+    config = load_config(CFG, ["trials=16", *TINY])
+    want, tables = play_single_process(config, 16)
     train_in_process(tmp_path / "dist", 16, Options(workers=0, checkpoint_every=0))
-    assert records(tmp_path / "dist") == records(tmp_path / "single")
-    assert same(mas.load(tmp_path / "dist" / "tables.mas"), mas.load(tmp_path / "single" / "tables.mas"))
+    assert records(tmp_path / "dist") == want
+    assert same(mas.load(tmp_path / "dist" / "tables.mas")["learners"], tables)
     assert [p.name for p in ckpt.list_checkpoints(tmp_path / "dist")] == ["ckpt-000000016.mas"]  # the final one
     # checkpoints do not perturb a run (snapshots keep the sweep queue and entry order): any cadence, the same run
     train_in_process(tmp_path / "every5", 16, Options(workers=0, checkpoint_every=5))
-    assert records(tmp_path / "every5") == records(tmp_path / "single")
-    assert same(mas.load(tmp_path / "every5" / "tables.mas"), mas.load(tmp_path / "single" / "tables.mas"))
+    assert records(tmp_path / "every5") == want
+    assert same(mas.load(tmp_path / "every5" / "tables.mas"), mas.load(tmp_path / "dist" / "tables.mas"))
 
 
 def test_master_replay_reproduces_the_worker_tables():
     """Where no module can be assigned, the learner applying a worker's transitions to the tables the
     worker started from ends in the worker's own end state (the merge loses nothing and adds nothing)."""
     config = load_config(CFG, ["trials=8", *TINY, "algo.learners.passer_0.max_modules=1"])
-    worker = Worker(config.model_dump(mode="json"))
+    worker = Worker(MODULAR, config.model_dump(mode="json"))
     try:
         master = TabularTeam(worker.env, config.algo.learners, config.seed)
         start = master.export()
-        out = worker.run_batch([0, 1, 2, 3, 4, 5], 0, start)
+        out = worker.run_batch([0, 1, 2, 3, 4, 5], 0, pickle.dumps(start))
         assert [r[0] for r in out["results"]] == list(range(6))
         assert all(len(r[2]["passer_0"]) > 0 for r in out["results"])
         for _trial, _rec, transitions in out["results"]:
-            apply_trial(master, transitions)
-        assert same(master.export(), worker.team.team.export())
-        again = worker.run_batch([0, 1, 2, 3, 4, 5], 0, start)  # a re-run batch gives the same results
+            apply_trials(master, [transitions])
+        assert same(master.export(), worker.player.team.export())
+        again = worker.run_batch([0, 1, 2, 3, 4, 5], 0, pickle.dumps(start))  # a re-run batch gives the same results
         assert [r[1]["outcome"] for r in again["results"]] == [r[1]["outcome"] for r in out["results"]]
         assert same([r[2] for r in again["results"]], [r[2] for r in out["results"]])
     finally:
@@ -101,17 +114,17 @@ def test_module_assignment_is_the_learners():
     schedule switches sides after 6 trials and the master assigns a second module during the batch
     that the worker played with one. The worker's next batch starts from the master's two."""
     config = load_config(CFG, ["trials=8", *TINY])
-    worker = Worker(config.model_dump(mode="json"))
+    worker = Worker(MODULAR, config.model_dump(mode="json"))
     try:
         master = TabularTeam(worker.env, config.algo.learners, config.seed)
-        out = worker.run_batch([0, 1, 2, 3, 4, 5, 6, 7], 0, master.export())
+        out = worker.run_batch([0, 1, 2, 3, 4, 5, 6, 7], 0, pickle.dumps(master.export()))
         assert {r[1]["passer_0"]["n_modules"] for r in out["results"]} == {1}
         for _trial, _rec, transitions in out["results"]:
-            apply_trial(master, transitions)
+            apply_trials(master, [transitions])
         assert master.agents["passer_0"].n_modules == 2
-        assert worker.team.team.agents["passer_0"].n_modules == 1
-        worker.team.load(master.export())
-        agent = worker.team.team.agents["passer_0"]
+        assert worker.player.team.agents["passer_0"].n_modules == 1
+        worker.player.load(master.export())
+        agent = worker.player.team.agents["passer_0"]
         assert agent.n_modules == 2 and agent.assign_modules is False
     finally:
         worker.close()
@@ -121,35 +134,31 @@ def test_published_master_loads_as_an_exact_private_copy():
     """What the learner ships (``MODULAR.publish``, pickled) is the master itself: a worker loads copies
     equal to it, sweep queue included, learns on them without touching the master, and plays exactly as
     on a second copy of the same version."""
-    import pickle
-
-    from trainers.distributed.program import MODULAR
-
     # no sweep budget: the master's sweep queue keeps what a rewarded transition queued (below), so the
     # copy must carry a non-empty queue over
     config = load_config(CFG, ["trials=8", *TINY, "algo.learners.passer_0.n_backups=0",
                                "algo.learners.passer_0.episode_backups=0"])
-    worker = Worker(config.model_dump(mode="json"))
-    other = Worker(config.model_dump(mode="json"))
+    worker = Worker(MODULAR, config.model_dump(mode="json"))
+    other = Worker(MODULAR, config.model_dump(mode="json"))
     try:
         master = TabularTeam(worker.env, config.algo.learners, config.seed)
-        for _trial, _rec, transitions in worker.run_batch([0, 1, 2], 0, master.export())["results"]:
-            apply_trial(master, transitions)
+        for _trial, _rec, transitions in worker.run_batch([0, 1, 2], 0, pickle.dumps(master.export()))["results"]:
+            apply_trials(master, [transitions])
         s, a, _r, s2, tau, _done = transitions["passer_0"][0]
         master.agents["passer_0"].observe(s, a, 1.0, s2, tau)
         blob = pickle.dumps(MODULAR.publish(master), protocol=5)
         before = master.export()
-        worker.team.load(pickle.loads(blob))
-        copy = worker.team.team.agents["passer_0"]
+        worker.player.load(pickle.loads(blob))
+        copy = worker.player.team.agents["passer_0"]
         assert copy is not master.agents["passer_0"] and copy.assign_modules is False
-        assert same(worker.team.team.export(), before)
+        assert same(worker.player.team.export(), before)
         mine, theirs = copy.modules[0].planner, master.agents["passer_0"].modules[0].planner
         queued = int(theirs._ctl[0])
         assert queued > 0 and int(mine._ctl[0]) == queued and len(mine._heap) == len(theirs._heap)
         assert np.array_equal(mine._heap[:queued], theirs._heap[:queued])   # rows past the size are never read
         out = worker.run_batch([3, 4, 5], 1, blob)
         assert same(master.export(), before)                   # the worker learned on its own copy
-        assert not same(worker.team.team.export(), before)
+        assert not same(worker.player.team.export(), before)
         again = other.run_batch([3, 4, 5], 1, blob)
         played = [[({k: v for k, v in rec.items() if k != "wall_s"}, {name: rows.tolist() for name, rows in exp.items()})
                    for _, rec, exp in o["results"]] for o in (out, again)]
@@ -242,7 +251,7 @@ def test_failed_checkpoint_write_keeps_the_previous_one(tmp_path, monkeypatch):
 
 
 def test_options_are_validated():
-    from trainers.config import ConfigError
+    from trainers.errors import ConfigError
 
     for bad in (dict(workers=-1), dict(batch=0), dict(max_staleness=-2), dict(keep=0), dict(checkpoint_every=-1)):
         with pytest.raises(ConfigError):

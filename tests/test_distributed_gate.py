@@ -12,10 +12,9 @@ import pytest
 import mas
 from trainers.cli import main
 from trainers.config import load_config
-from trainers.distributed import Options, checkpoint as ckpt
-from trainers.distributed import run as run_distributed
-from trainers.registry import RunContext, get_algo
-from trainers.run_dir import MetricsLogger, make_run_dir
+from trainers.distributed import Options, checkpoint as ckpt, train as train_run
+from trainers.registry import get_algo
+from trainers.run_dir import MetricsLogger, RunContext, make_run_dir
 
 from tests.test_distributed import records, same
 
@@ -37,7 +36,7 @@ def sets(tmp_path_factory) -> list[str]:
 @pytest.fixture(scope="module")
 def local_ray():
     ray = pytest.importorskip("ray")
-    from trainers.distributed.learner import runtime_env
+    from trainers.distributed.ray_pool import runtime_env
 
     ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False, runtime_env=runtime_env())
     yield
@@ -63,16 +62,32 @@ class Logger(MetricsLogger):
         self.images[step] = np.asarray(image)
 
 
+GATE = get_algo("gate")
+
+
+def single_process(config, ctx) -> None:
+    """The paper's single-process gate run, written out: one team plays every trial and learns it."""
+    shared = GATE.setup(config, ctx.run_dir)
+    env = GATE.make_env(config, playing=True)
+    player, trial_log = GATE.player(config, env, shared), GATE.trial_log(config)
+    for k in range(config.trials):
+        trial, rec, experience = player.play(env, k)
+        ctx.logger.write(rec)
+        trial_log.log(ctx.logger, trial, rec, experience)
+    env.close()
+    GATE.save(ctx.run_dir, config, player.export(), shared)
+
+
 def train(run: Path, sets: list[str], options: Options | None) -> Logger:
-    """``options`` None: the gate's own single-process run; else the distributed runner."""
+    """``options`` None: the single-process run; else the runner."""
     config = load_config(CFG, sets)
     make_run_dir(config, run)
     with Logger(run) as logger:
         ctx = RunContext(run, logger)
         if options is None:
-            get_algo("gate").run(config, ctx)
+            single_process(config, ctx)
         else:
-            run_distributed(config, ctx, options)
+            train_run(GATE, config, ctx, options)
     return logger
 
 
@@ -125,17 +140,18 @@ def test_restarted_gate_worker_gets_the_modules_again(tmp_path, sets, local_ray)
     import os
     import signal
 
+    import pickle
+
     import ray
 
     from trainers.distributed.workers import remote_worker_class
-    from trainers.experiments.gate import GATE
 
     config = load_config(CFG, [*sets, "algo.image_every=2"])  # trial 4 is rendered
     shared = GATE.setup(config, tmp_path)
     assert (tmp_path / "modules.mas").is_file()
-    tables = GATE.master(config, GATE.make_env(config, playing=False), shared).export()
-    shared_ref = ray.put(shared)  # held, as the learner holds it for the whole run (else no restart)
-    actor = remote_worker_class(1).remote(config.model_dump(mode="json"), shared_ref)
+    tables = pickle.dumps(GATE.master(config, GATE.make_env(config, playing=False), shared).export())
+    shared_ref = ray.put(shared)  # held, as the driver holds it for the whole run (else no restart)
+    actor = remote_worker_class(1).remote(GATE, config.model_dump(mode="json"), shared_ref)
     try:
         before = ray.get(actor.run_batch.remote([4, 5], 0, tables))
         os.kill(before["pid"], signal.SIGKILL)
@@ -145,7 +161,7 @@ def test_restarted_gate_worker_gets_the_modules_again(tmp_path, sets, local_ray)
     assert after["pid"] != before["pid"]
     strip = lambda out: [(k, {f: v for f, v in rec.items() if f != "wall_s"}, exp["decisions"])  # noqa: E731
                          for k, rec, exp in out["results"]]
-    assert strip(after) == strip(before) and len(strip(after)[0][2]) > 0
+    assert same(strip(after), strip(before)) and len(strip(after)[0][2]) > 0
     assert np.array_equal(after["results"][0][2]["image"], before["results"][0][2]["image"])  # trial 4's
 
 
@@ -173,17 +189,7 @@ def test_gate_workers_0_is_the_single_process_run_checkpointed_and_resumes_to_it
 
     ckpt.list_checkpoints(whole[0])[-1].unlink()  # the same in memory: the resumed run's scalars and images
     with Logger(whole[0]) as logger:
-        run_distributed(load_config(whole[0] / "config.yaml"), RunContext(whole[0], logger),
-                        Options(workers=0, checkpoint_every=4))
+        train_run(GATE, load_config(whole[0] / "config.yaml"), RunContext(whole[0], logger),
+                  Options(workers=0, checkpoint_every=4))
     assert logger.scalars == [s for s in whole[1].scalars if s[2] >= 8] and sorted(logger.images) == [11]
     assert records(whole[0]) == records(cut)
-
-
-def test_every_distributed_algorithm_has_a_program():
-    from trainers.distributed.cli import DISTRIBUTED_ALGOS
-    from trainers.distributed.program import Program
-
-    assert "gate" in DISTRIBUTED_ALGOS
-    for name in DISTRIBUTED_ALGOS:
-        assert isinstance(get_algo(name).distributed, Program), name
-    assert get_algo("random").distributed is None

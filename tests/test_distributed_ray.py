@@ -15,10 +15,11 @@ ray = pytest.importorskip("ray")
 
 import mas  # noqa: E402
 from trainers.config import load_config  # noqa: E402
-from trainers.distributed import Options, run as run_distributed  # noqa: E402
-from trainers.distributed.learner import runtime_env  # noqa: E402
-from trainers.registry import RunContext  # noqa: E402
-from trainers.run_dir import MetricsLogger, make_run_dir  # noqa: E402
+from trainers.distributed import Options, train as train_run  # noqa: E402
+from trainers.distributed.probe import TimingProbe  # noqa: E402
+from trainers.distributed.ray_pool import runtime_env  # noqa: E402
+from trainers.registry import get_algo  # noqa: E402
+from trainers.run_dir import MetricsLogger, RunContext, make_run_dir  # noqa: E402
 
 from tests.test_distributed import CFG, ROOT, TINY, records, same  # noqa: E402
 
@@ -42,11 +43,11 @@ class Logger(MetricsLogger):
         super().scalar(tag, value, step)
 
 
-def train(run: Path, trials: int, options: Options, extra=()) -> tuple[dict, Logger]:
+def train(run: Path, trials: int, options: Options, extra=(), probe=None) -> tuple[dict, Logger]:
     config = load_config(CFG, [f"trials={trials}", *TINY, *extra])
     make_run_dir(config, run)
     with Logger(run, tensorboard=False) as logger:
-        return run_distributed(config, RunContext(run, logger), options), logger
+        return train_run(get_algo("modular"), config, RunContext(run, logger), options, probe=probe), logger
 
 
 def _scaling_benchmark():
@@ -76,8 +77,11 @@ def test_scaling_benchmarks_in_process_baseline_plays_the_ray_runs_trials():
 
 def test_worker_count_does_not_change_the_result(tmp_path):
     """Same batch and staleness bound: 1 and 2 workers give the same tables and metrics, to the bit."""
-    one, _ = train(tmp_path / "one", 18, Options(workers=1, batch=3, max_staleness=3, checkpoint_every=9))
-    two, log = train(tmp_path / "two", 18, Options(workers=2, batch=3, max_staleness=3, checkpoint_every=9))
+    probes = TimingProbe(), TimingProbe()
+    one, _ = train(tmp_path / "one", 18, Options(workers=1, batch=3, max_staleness=3, checkpoint_every=9),
+                   probe=probes[0])
+    two, log = train(tmp_path / "two", 18, Options(workers=2, batch=3, max_staleness=3, checkpoint_every=9),
+                     probe=probes[1])
     assert one["mode"] == two["mode"] == "ray" and one["lag"] == two["lag"] == 1
     assert [r["trial"] for r in records(tmp_path / "two")] == list(range(18))
     assert records(tmp_path / "one") == records(tmp_path / "two")
@@ -88,12 +92,13 @@ def test_worker_count_does_not_change_the_result(tmp_path):
     assert {"perf/workers", "perf/merge_ms", "perf/staleness"} <= tags
     # the steady state (benchmarks/scaling.py) starts once every worker has returned a batch: with two
     # workers at most one batch can be merged by then (the second is the other worker's, or in flight)
-    assert one["steady_from_trial"] == 0 and 0 <= two["steady_from_trial"] <= 3
-    assert 0 < two["steady_from_s"] < two["wall_s"]
+    p1, p2 = probes
+    assert p1.steady_from_trial == 0 and 0 <= p2.steady_from_trial <= 3
+    assert 0 < p2.steady_from_s < two["wall_s"]
     # the benchmark's accounting: checkpoints at 9 and 18 are counted apart from the loop's own CPU time,
-    # the merge's CPU time includes its replay's, and each worker's load is timed
-    assert two["checkpoints"] == 2 and two["checkpoint_cpu_s"] > 0 and two["driver_cpu_s"] > 0
-    assert 0 < two["apply_cpu_s"] <= two["merge_cpu_s"] and two["load_cpu_s"] > 0
+    # the master's replay and each version's publication are timed, and each worker's load
+    assert p2.count["checkpoint"] == 2 and p2.cpu["checkpoint"] > 0 and p2.driver_cpu_s > 0
+    assert p2.cpu["apply"] > 0 and p2.count["publish"] == 6 and p2.totals["load_cpu_s"] > 0
 
 
 def test_outcomes_match_the_sequential_schedule_within_noise(tmp_path):

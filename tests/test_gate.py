@@ -93,7 +93,7 @@ def test_compiled_module_states_equal_the_python_features():
     """The gate's compiled per-decision states (mas.estimation_kernel) are the specification's, feature by feature."""
     from mas import estimation_kernel as kernel
     from mas.estimation import FeatureBins, Scene
-    from trainers.experiments.gate import PASS_EDGES, RECV_EDGES, SHOT_EDGES
+    from trainers.algorithms.gate.behaviours import PASS_EDGES, RECV_EDGES, SHOT_EDGES
 
     env = parallel_env()
     L = ObsLayout(env.observation_names("offense_0"))
@@ -323,7 +323,7 @@ def test_eval_prints_the_json_line(short_run, capsys):
 
 def test_eval_refuses_modules_of_another_feature_version(short_run, capsys, tmp_path):
     import shutil
-    from trainers.experiments.gate import FEATURE_VERSION
+    from trainers.algorithms.gate.behaviours import FEATURE_VERSION
 
     tmp, _ = short_run
     run = tmp_path / "run"
@@ -364,7 +364,9 @@ def test_reproduce_fig15_writes_results_tables_and_plots(short_run):
 
 def test_trial_log_keeps_the_window_totals_as_a_sum_over_the_window():
     """train/action_freq/* from running totals equal the plain sum over the last `window` trials, resumed too."""
-    from trainers.experiments.gate import ACTIONS, GateAlgoConfig, GateTrialLog
+    from trainers.algorithms.gate.behaviours import ACTIONS
+    from trainers.algorithms.gate.config import TabularGateConfig as GateAlgoConfig
+    from trainers.algorithms.gate.plugin import GateTrialLog
 
     class Scalars:
         def __init__(self):

@@ -59,10 +59,10 @@ def test_tables_saved_and_loadable(fig7_run):
                                   "pass3on1_mono_noschedule", "duel1v1"])
 def test_shipped_configs_validate(name):
     from trainers.config import load_config
-    from trainers.experiments.modular import check
+    from trainers.registry import get_algo
 
     config = load_config(ROOT / "configs" / f"{name}.yaml")
-    check(config)
+    get_algo("modular").check(config)
     if name.startswith("pass3on1"):
         assert config.trials >= 750 and config.game.options["passer_actions"] == "primitive"
         assert config.algo.learners["passer_0"].max_modules == (1 if "mono" in name else 2)
@@ -79,7 +79,8 @@ def test_fig7_multi_schedule_assigns_its_second_module_at_the_side_switch():
     25 of the last 50; one seed may go astray (seeds are chaotic), not the majority."""
     from trainers.config import load_config
     from trainers.games import make_env
-    from trainers.tabular import TabularTeam, episode_seed
+    from trainers.algorithms.modular.team import TabularTeam
+    from trainers.seeding import episode_seed
 
     on_time = 0
     for seed in (8, 9, 10, 11):
@@ -99,7 +100,7 @@ def test_fig7_multi_schedule_assigns_its_second_module_at_the_side_switch():
 def _duel_team():
     from trainers.config import load_config
     from trainers.games import make_env
-    from trainers.tabular import TabularTeam
+    from trainers.algorithms.modular.team import TabularTeam
 
     config = load_config(ROOT / "configs" / "duel1v1.yaml")
     env = make_env(config.game)
@@ -107,7 +108,7 @@ def _duel_team():
 
 
 def _episodes(env, team, trials, between=None):
-    from trainers.tabular import episode_seed
+    from trainers.seeding import episode_seed
 
     out = []
     for k in range(trials):

@@ -11,16 +11,10 @@ import argparse
 import sys
 from typing import Callable
 
-from trainers.config import ConfigError
+from trainers.argtypes import positive_int
+from trainers.errors import ConfigError
 
 Handler = Callable[[argparse.Namespace], int]
-
-
-def positive_int(text: str) -> int:
-    value = int(text)
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {value}")
-    return value
 
 
 def cmd_train(args: argparse.Namespace) -> int:
@@ -28,33 +22,27 @@ def cmd_train(args: argparse.Namespace) -> int:
 
     from trainers import games, registry, run_dir
     from trainers.config import load_config
-    from trainers.distributed import cli as distributed
+    from trainers.distributed import checkpoint, cli as distributed
 
     if args.resume is not None:  # continue a run folder from its newest checkpoint
         config, path = distributed.resume_config(args), Path(args.resume)
-        entry = registry.get_algo(config.algo.name)
+        if checkpoint.is_complete(path, config.trials):
+            print(f"mas train: {path} is already complete ({config.trials} trials); nothing to do", file=sys.stderr)
+            return 0
+        algorithm = registry.get_algo(config.algo.name)
     else:
         if args.config is None:
             raise ConfigError("train: CONFIG is required (or --resume RUN_DIR)")
         config = load_config(args.config, args.set)
-        entry = registry.get_algo(config.algo.name)
-        if entry.check is not None:
-            try:
-                entry.check(config)
-            except ValueError as err:
-                raise ConfigError(str(err)) from err
-        distributed.check_supported(config, args)
+        algorithm = registry.get_algo(config.algo.name)
+        algorithm.check(config)
         run_dir.check_run_dir(args.run_dir)
         games.check_game(config.game, config.seed)
         path = run_dir.make_run_dir(config, args.run_dir)
     print(f"mas train: run folder {path}", file=sys.stderr)
     with run_dir.MetricsLogger(path, tensorboard=config.logging.tensorboard,
                                log_every=config.logging.log_every) as logger:
-        ctx = registry.RunContext(path, logger, workers=args.workers, address=args.address)
-        if distributed.handles(config, args):  # modular with --workers / --address / --resume
-            distributed.run(config, ctx, args)
-        else:
-            entry.run(config, ctx)
+        distributed.run(algorithm, config, run_dir.RunContext(path, logger), args)
         print(f"mas train: {logger.summary()} -> {path}", file=sys.stderr)
     return 0
 
@@ -118,9 +106,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a config key (dotted path; value parsed as YAML); repeatable")
     p.add_argument("--run-dir", metavar="DIR", help="run folder (default: <logging.root>/<game>__<experiment>__<seed>__<time>)")
-    from trainers.distributed.cli import add_arguments as add_distributed
+    from trainers.distributed.cli import add_arguments as add_placement
 
-    add_distributed(p)  # --workers --address --resume --batch --max-staleness --checkpoint-every --max-restarts
+    add_placement(p)  # --workers --address --resume --batch --max-staleness --checkpoint-every --max-restarts
     p.set_defaults(handler=cmd_train)
 
     p = sub.add_parser("eval", help="evaluate a finished run (no learning); last stdout line: JSON rates")

@@ -1,81 +1,28 @@
-"""Typed experiment configs: the schema, the YAML loader and ``--set`` overrides.
+"""Loading experiment configs: YAML, ``--set`` overrides, validation against the registered algorithms.
 
-Every model forbids unknown keys. ``load_config`` reads a YAML file, applies ``--set key.sub=value``
-overrides (each value parsed as YAML, so ``trials=10`` is an int) and validates the result against the
-schema. Any problem raises :class:`ConfigError` with a message that starts with the offending key path,
-e.g. ``game.optionz: unknown key`` or ``trials: Input should be a valid integer``.
-
-The ``algo`` section is a union discriminated on ``algo.name`` over the algorithms registered in
-:mod:`trainers.registry`; each algorithm brings its own config class (a subclass of :class:`AlgoConfig`).
+``load_config`` reads a YAML file, applies ``--set key.sub=value`` overrides (each value parsed as YAML,
+so ``trials=10`` is an int) and validates the result against the schema of :mod:`trainers.schema` with
+``algo`` over every algorithm of :mod:`trainers.registry`. Any problem raises :class:`ConfigError` with
+a message that starts with the offending key path, e.g. ``game.optionz: unknown key`` or ``trials:
+Input should be a valid integer``.
 """
 
 from __future__ import annotations
 
-from functools import lru_cache
 from pathlib import Path
-from typing import Annotated, Any, Union
+from typing import Any
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model
+from pydantic import ValidationError
 
-from trainers.games import GameName
-
-
-class ConfigError(Exception):
-    """A config problem; the message names the offending key path. ``mas`` exits 2 on it."""
-
-
-class StrictModel(BaseModel):
-    """Base of every config model: unknown keys are errors."""
-
-    model_config = ConfigDict(extra="forbid")
-
-
-class GameConfig(StrictModel):
-    name: GameName = Field(description="Which game: `envs.<name>_v0` (pass3on1 | offense5on4).")
-    options: dict[str, Any] = Field(
-        default_factory=dict,
-        description="Keyword arguments of `envs.<name>_v0.parallel_env(**options)`; the env rejects "
-        "an unknown or bad option with an error naming it.",
-    )
-
-
-class LoggingConfig(StrictModel):
-    tensorboard: bool = Field(True, description="Write TensorBoard events into the run folder.")
-    log_every: int = Field(1, gt=0, description="Write TensorBoard scalars every N finished trials "
-                           "(metrics.jsonl always gets every trial).")
-    root: str = Field("runs", description="Folder under which run folders are made (unless --run-dir).")
-
-
-class AlgoConfig(StrictModel):
-    """Base of the algorithm configs; ``name`` is the registry key and the union's discriminator."""
-
-    name: str = Field(description="Registered algorithm name (see trainers.registry).")
-
-
-class ExperimentConfig(StrictModel):
-    experiment: str = Field(pattern=r"^[A-Za-z0-9._-]+$",
-                            description="Experiment name; part of the run folder's name.")
-    seed: int = Field(ge=0, description="Master seed; episode k is reset with a seed drawn from "
-                      "SeedSequence((seed, k)) (trainers.tabular.episode_seed).")
-    trials: int = Field(gt=0, description="Number of episodes (trials) to run.")
-    game: GameConfig = Field(description="The game and its options.")
-    algo: AlgoConfig = Field(description="The algorithm; `algo.name` selects its config class.")
-    logging: LoggingConfig = Field(default_factory=LoggingConfig, description="Run-folder logging.")
-
-
-@lru_cache(maxsize=None)
-def _schema_for(algo_classes: tuple[type[AlgoConfig], ...]) -> type[ExperimentConfig]:
-    algo_union = Annotated[Union[algo_classes], Field(discriminator="name")]  # noqa: UP007
-    return create_model("ExperimentConfig", __base__=ExperimentConfig,
-                        algo=(algo_union, Field(description="The algorithm; `algo.name` selects it.")))
+from trainers import registry
+from trainers.errors import ConfigError
+from trainers.schema import ExperimentConfig, dump_config, experiment_model  # noqa: F401 (dump_config: API)
 
 
 def experiment_schema() -> type[ExperimentConfig]:
     """The ``ExperimentConfig`` subclass whose ``algo`` is the union of every registered algorithm."""
-    from trainers import registry
-
-    return _schema_for(tuple(registry.get_algo(name).config for name in registry.algo_names()))
+    return experiment_model(tuple(registry.get_algo(name).config for name in registry.algo_names()))
 
 
 def load_config(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> ExperimentConfig:
@@ -92,11 +39,6 @@ def validate_config(data: dict[str, Any]) -> ExperimentConfig:
         return experiment_schema().model_validate(data)
     except ValidationError as err:
         raise ConfigError("; ".join(_describe(e) for e in err.errors())) from None
-
-
-def dump_config(config: ExperimentConfig) -> str:
-    """The config as YAML that :func:`load_config` reads back to an equal config."""
-    return yaml.safe_dump(config.model_dump(mode="json"), sort_keys=False)
 
 
 def _read_yaml(path: Path) -> dict[str, Any]:
@@ -142,8 +84,6 @@ def _describe(error: dict[str, Any]) -> str:
     if kind == "extra_forbidden":
         return f"{path}: unknown key"
     if kind in ("union_tag_invalid", "union_tag_not_found"):
-        from trainers import registry
-
         known = ", ".join(registry.algo_names())
         got = error["input"].get("name") if isinstance(error["input"], dict) else None
         what = f"unknown algorithm {got!r}" if got is not None else "missing"

@@ -1,7 +1,7 @@
 """``mas eval RUN_DIR``: play evaluation trials of a finished run without learning and report rates.
 
 The run folder's ``config.yaml`` says which game and algorithm; the algorithm's ``evaluate`` function
-(``trainers.registry``) loads what the run learned (e.g. ``tables.mas``) and plays ``trials``
+(:class:`trainers.algorithm.Algorithm`) loads what the run learned (e.g. ``tables.mas``) and plays ``trials``
 episodes with learning off. Evaluation episode k is reset with ``eval_episode_seed(seed, k)`` (a
 stream disjoint from the training seeds) and ``options={"trial": config.trials + k}``, i.e. as if
 the run went on (for the 3-on-1 schedule: the random-side stage).
@@ -9,10 +9,8 @@ the run went on (for the 3-on-1 schedule: the random-side stage).
 The last line ``mas eval`` prints is always the JSON object
 ``{"success": ..., "failure": ..., "draw": ..., "trials": N}`` (rates in 0-1 summing to 1), for
 every game and algorithm. Lines before it show, per learning agent, which module it selected
-(the module used for most of the trial's decisions) against the opponent's policy in that trial:
-for the 3-on-1 passer the interceptor's side (``block_left`` / ``block_right``: the scripted side,
-or the learning interceptor's majority action before the kick); for the interceptor the passer's
-pass direction (``pass_left`` / ``pass_right``, from where the kicked ball ended up; ``no_pass``).
+(the module used for most of the trial's decisions) against the opponent's policy in that trial
+(:mod:`trainers.evaluation`).
 """
 
 from __future__ import annotations
@@ -22,17 +20,10 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from trainers.config import ConfigError, load_config
+from trainers import registry
+from trainers.config import load_config
+from trainers.errors import ConfigError
 from trainers.run_dir import OUTCOMES
-
-EVAL_STREAM = 0xE7A1
-
-
-def eval_episode_seed(seed: int, k: int) -> int:
-    """Env seed of evaluation trial ``k`` (disjoint from ``trainers.tabular.episode_seed``)."""
-    return int(np.random.SeedSequence((seed, k, EVAL_STREAM)).generate_state(1)[0])
 
 
 def parse_restrict(items: list[str] | None) -> dict[str, list[int]]:
@@ -53,35 +44,18 @@ def parse_restrict(items: list[str] | None) -> dict[str, list[int]]:
     return out
 
 
-def check_restrict(restrict: dict[str, list[int]], n_modules: dict[str, int]) -> None:
-    """Refuse an unknown agent or module id, naming it (``n_modules``: learner -> its module count)."""
-    for agent, ids in restrict.items():
-        if agent not in n_modules:
-            known = ", ".join(sorted(n_modules)) or "none"
-            raise ConfigError(f"--restrict {agent}: unknown agent (learning agents of this run: {known})")
-        bad = [k for k in ids if k >= n_modules[agent]]
-        if bad:
-            raise ConfigError(f"--restrict {agent}={','.join(map(str, ids))}: module {bad[0]} does not exist "
-                              f"({agent} has {n_modules[agent]} module(s): 0..{n_modules[agent] - 1})")
-
-
 def evaluate_run(run_dir: str | Path, trials: int = 500, epsilon: float = 0.0,
                  restrict: dict[str, list[int]] | None = None, seed: int | None = None) -> dict[str, Any]:
     """Evaluate the run in ``run_dir``; returns rates, per-trial records and the module table."""
-    from trainers import registry
-
     run_dir = Path(run_dir)
     if not (run_dir / "config.yaml").is_file():
         raise ConfigError(f"{run_dir}: not a run folder (no config.yaml)")
     if trials < 1 or not 0.0 <= epsilon <= 1.0:
         raise ConfigError("--trials must be >= 1 and --epsilon in [0, 1]")
     config = load_config(run_dir / "config.yaml")
-    entry = registry.get_algo(config.algo.name)
-    if entry.evaluate is None:
-        raise ConfigError(f"algo.name: algorithm {config.algo.name!r} has no evaluation")
     seed = config.seed if seed is None else int(seed)
-    out = entry.evaluate(config, run_dir, trials=trials, epsilon=epsilon, restrict=dict(restrict or {}),
-                         seed=seed)
+    out = registry.get_algo(config.algo.name).evaluate(config, run_dir, trials=trials, epsilon=epsilon,
+                                                       restrict=dict(restrict or {}), seed=seed)
     return summarize(out["trials"], restrict=restrict or {}, seed=seed, epsilon=epsilon,
                      **{k: v for k, v in out.items() if k != "trials"})
 
@@ -148,21 +122,3 @@ def report_lines(result: dict[str, Any]) -> list[str]:
         agree = "" if corr["agreement"] is None else f"  (agreement {corr['agreement']:.2f})"
         lines.append(f"{agent} selected module vs opponent: " + " | ".join(parts) + agree)
     return lines
-
-
-# ------------------------------------------------------------------- game-specific labels
-def opponent_labels(game: str, env, stats, learners) -> dict[str, str]:
-    """Per learning agent, the opponent's policy in the trial just played (see the module docstring)."""
-    if game != "pass3on1":
-        return {}
-    labels = {}
-    if "passer_0" in learners:
-        actions = stats.actions.get("interceptor_0")
-        if actions:  # a learning interceptor: its majority macro action before the kick
-            labels["passer_0"] = "block_left" if actions[0] >= actions[1] else "block_right"
-        else:
-            labels["passer_0"] = f"block_{stats.info.get('side', 'none')}"
-    if "interceptor_0" in learners:
-        by = float(env.world.ball_pos[1])
-        labels["interceptor_0"] = ("pass_left" if by > 0 else "pass_right") if stats.passes else "no_pass"
-    return labels

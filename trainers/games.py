@@ -1,21 +1,19 @@
 """The games a config can name, and how a trainer builds one.
 
-A game ``NAME`` is the PettingZoo ``ParallelEnv`` made by ``envs.NAME_v0.parallel_env(**options)``.
-The env validates its own options and raises ``ValueError`` naming a bad one; :func:`check_game`
-turns that into a :class:`~trainers.config.ConfigError` so ``mas train`` can exit 2 before it makes a
-run folder.
+A game ``NAME`` is the PettingZoo ``ParallelEnv`` made by the ``parallel_env(**options)`` of the module
+``envs.GAMES[NAME]``. The env validates its own options and raises ``ValueError`` naming a bad one;
+:func:`check_game` turns that into a :class:`~trainers.errors.ConfigError` so ``mas train`` can exit 2
+before it makes a run folder.
 """
 
 from __future__ import annotations
 
 import importlib
 from contextlib import contextmanager
-from typing import TYPE_CHECKING, Any, Literal
+from typing import Any, Literal
 
 from envs import GAMES as GAME_MODULES  # the games' own registry: name -> module of parallel_env
-
-if TYPE_CHECKING:  # pragma: no cover
-    from trainers.config import GameConfig
+from trainers.errors import ConfigError
 
 GameName = Literal[tuple(GAME_MODULES)]  # type: ignore[valid-type]
 """Names of the registered games (the ``game.name`` of a config)."""
@@ -24,8 +22,9 @@ GameName = Literal[tuple(GAME_MODULES)]  # type: ignore[valid-type]
 _recorders: list = []
 
 
-def make_env(game: GameConfig, **extra: Any):
-    """Build the game's ``ParallelEnv`` from ``game.options`` (``extra``, e.g. ``render_mode``, wins).
+def make_env(game, **extra: Any):
+    """Build the ``ParallelEnv`` of ``game`` (a ``GameConfig``) from ``game.options`` (``extra``, e.g.
+    ``render_mode``, wins).
 
     Inside a :func:`recording` block the env renders off-screen and hands frames to the recorder."""
     module = importlib.import_module(GAME_MODULES[game.name])
@@ -47,10 +46,8 @@ def recording(recorder):
         _recorders.pop()
 
 
-def check_game(game: GameConfig, seed: int) -> None:
+def check_game(game, seed: int) -> None:
     """Build and reset the env once; a bad option becomes a ``ConfigError`` naming ``game.options``."""
-    from trainers.config import ConfigError
-
     try:
         env = make_env(game)
     except (ValueError, TypeError) as err:

@@ -1,7 +1,7 @@
 """``mas pretrain CONFIG [--set KEY=VALUE]``: train (or find cached) the a-priori behaviour modules of a gate run.
 
 Also runnable as ``python -m trainers.pretrain CONFIG``. The procedure is documented in
-:mod:`trainers.experiments.gate`; the artifact lands at ``<algo.pretrain.cache>/behaviours-<hash>.mas``
+:mod:`trainers.algorithms.gate.behaviours`; the artifact lands at ``<algo.pretrain.cache>/behaviours-<hash>.mas``
 and ``mas train`` of the same config loads it instead of pretraining again. Prints the path (last
 line) and the pretrain statistics as JSON.
 """
@@ -12,16 +12,18 @@ import argparse
 import json
 import sys
 
+from trainers.errors import ConfigError
+
 
 def pretrain(config_path: str, overrides: list[str] | None = None) -> str:
-    from trainers.config import ConfigError, load_config
-    from trainers.experiments import gate
+    from trainers.algorithms.gate.behaviours import load_or_pretrain
+    from trainers.algorithms.gate.config import GateConfig
+    from trainers.config import load_config
 
     config = load_config(config_path, overrides or [])
-    if config.algo.name != "gate":
-        raise ConfigError(f"algo.name: pretrain needs a 'gate' config, got {config.algo.name!r}")
-    snap, path, trained = gate.load_or_pretrain(config, progress=True,
-                                                log=lambda m: print(m, file=sys.stderr))
+    if not isinstance(config.algo, GateConfig):
+        raise ConfigError(f"algo.name: pretrain needs a gate config, got {config.algo.name!r}")
+    snap, path, trained = load_or_pretrain(config, progress=True, log=lambda m: print(m, file=sys.stderr))
     print(json.dumps({"trained": trained, "stats": snap.get("stats", {})}))
     print(path)
     return str(path)
@@ -36,8 +38,6 @@ def add_parser(sub) -> None:
 
 
 def main(argv: list[str] | None = None) -> None:
-    from trainers.config import ConfigError
-
     parser = argparse.ArgumentParser(prog="mas pretrain")
     parser.add_argument("config", metavar="CONFIG")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")

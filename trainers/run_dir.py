@@ -13,10 +13,12 @@ import json
 import numbers
 import time
 from collections import Counter, deque
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from trainers.config import ConfigError, ExperimentConfig, dump_config
+from trainers.errors import ConfigError
+from trainers.schema import ExperimentConfig, dump_config
 
 OUTCOMES = ("success", "failure", "draw")
 TAG_PREFIXES = ("train/", "eval/", "perf/")
@@ -182,3 +184,11 @@ def _json_default(value: Any) -> Any:
     if hasattr(value, "tolist"):  # numpy scalars and arrays
         return value.tolist()
     raise TypeError(f"metrics value {value!r} ({type(value).__name__}) is not JSON serialisable")
+
+
+@dataclass(frozen=True)
+class RunContext:
+    """Where a run writes: its folder (``config.yaml`` already in it) and its logger."""
+
+    run_dir: Path
+    logger: MetricsLogger

@@ -11,7 +11,9 @@ from pathlib import Path
 
 import imageio.v2 as imageio
 
-from trainers.config import ConfigError, load_config
+from trainers import registry
+from trainers.config import load_config
+from trainers.errors import ConfigError
 from trainers.games import recording
 
 
@@ -45,20 +47,14 @@ class FrameRecorder:
 
 def watch(target: str, out: str | None, episodes: int = 1, seed: int = 0, every: int = 2) -> Path:
     """Play `episodes` episodes of TARGET (a run folder or a config) and write them to a GIF."""
-    from trainers import registry
-
     path = Path(target)
     run_dir = path if path.is_dir() else None
     config = load_config(path / "config.yaml" if run_dir else path)
-    if run_dir is None:  # a bare config: nothing learned yet, show random play of its game
-        entry = registry.get_algo("random")
-    else:
-        entry = registry.get_algo(config.algo.name)
-    if entry.evaluate is None:
-        raise ConfigError(f"watch: algorithm {config.algo.name!r} cannot play episodes (no evaluate)")
+    # a bare config: nothing learned yet, show random play of its game
+    algorithm = registry.get_algo(config.algo.name if run_dir else "random")
     recorder = FrameRecorder(every=every)
     with recording(recorder):
-        result = entry.evaluate(config, run_dir, trials=episodes, epsilon=0.0, restrict={}, seed=seed)
+        result = algorithm.evaluate(config, run_dir, trials=episodes, epsilon=0.0, restrict={}, seed=seed)
     if not recorder.frames:
         raise ConfigError(f"watch: {target} played no frames")
     default = (run_dir / "watch.gif") if run_dir else Path(f"{config.game.name}__{config.experiment}.gif")

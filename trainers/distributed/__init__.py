@@ -1,20 +1,18 @@
-"""Distributed training on Ray for the tabular algorithms (``modular``, ``gate``): workers, the learner,
-checkpoints.
+"""The runner of every algorithm, in process or on Ray: the run loop, workers, checkpoints.
 
-- :mod:`trainers.distributed.program`: the per-algorithm seam (``Program``: the master, what a worker
-  plays and ships per trial, how the master applies it, per-trial logging, ``tables.mas``), registered
-  with each algorithm, and the modular algorithm's program (record + per-agent transitions); the gate's
-  is ``trainers.experiments.gate.GATE``;
-- :mod:`trainers.distributed.workers`: the rollout worker (env + the algorithm's player), plain and as a
-  Ray actor;
-- :mod:`trainers.distributed.learner`: the schedule (batches, trial-order merge, staleness bound),
-  circulation, fault handling, logging; ``run(config, ctx, Options(...))``;
-- :mod:`trainers.distributed.checkpoint`: atomic versioned checkpoints and resume;
-- :mod:`trainers.distributed.cli`: the ``mas train`` flags ``--workers``, ``--address``, ``--resume`` and the rest.
+- :mod:`.driver`: the one run loop (schedule, trial-order merge, logging, checkpoints, resume);
+  ``train(algorithm, config, ctx, Options(...))``;
+- :mod:`.options`: placement and schedule (workers, batch, staleness bound);
+- :mod:`.workers`: the rollout worker (env + the algorithm's player), plain and as a Ray actor;
+- :mod:`.ray_pool`: Ray's side (start or join, actors, restarts of dead workers);
+- :mod:`.checkpoint`: atomic versioned checkpoints; :mod:`.probe`: timing hooks for benchmarks;
+- :mod:`.cli`: the ``mas train`` flags ``--workers``, ``--address``, ``--resume`` and the rest.
 
-Ray is imported only inside the Ray code paths (``--workers 0`` never imports it).
+It knows no algorithm (an import-linter contract checks it): it is handed one. Ray is imported only
+when a run uses it (``--workers 0`` never imports it).
 """
 
-from trainers.distributed.learner import Options, run
+from trainers.distributed.driver import train
+from trainers.distributed.options import Options
 
-__all__ = ["Options", "run"]
+__all__ = ["Options", "train"]

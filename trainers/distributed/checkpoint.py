@@ -7,8 +7,8 @@ older ones are deleted only after the new one is in place, so a failed write nev
 good checkpoint. Payload (a plain dict, ``format: mas-checkpoint``, ``version: 1``):
 
 - ``trials``: trials 0..trials-1 are in the tables and in ``metrics.jsonl``; the run resumes at ``trials``;
-- ``learners``: the master tables (the algorithm's ``Program`` export: ``TabularTeam.export()`` for
-  modular, the team gate snapshot for gate);
+- ``learners``: the master's ``export()`` (``TabularTeam.export()`` for modular, the team gate's
+  snapshot for gate);
 - ``rng``: the in-process team's action-RNG state (``bit_generator.state``; None for Ray runs and for
   the gate, whose per-trial streams need no state);
 - ``trial_log``: the state of the algorithm's per-trial logging (the gate's ``train/*_rate`` windows;
@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any, Optional
 
 import mas
-from trainers.config import ConfigError
+from trainers.errors import ConfigError
 
 FORMAT = "mas-checkpoint"
 VERSION = 1
@@ -95,6 +95,12 @@ def latest_checkpoint(run_dir: str | Path) -> Optional[dict[str, Any]]:
         if len(files) > 1:
             hint = f"; the previous checkpoint {files[-2]} is kept: remove {files[-1].name} to resume from it"
         raise CheckpointError(f"{err}{hint}") from None
+
+
+def is_complete(run_dir: str | Path, trials: int) -> bool:
+    """Whether the run folder's newest checkpoint is of all ``trials`` trials (the run finished)."""
+    state = latest_checkpoint(run_dir)
+    return state is not None and int(state["trials"]) >= trials
 
 
 def metrics_path(run_dir: str | Path) -> Path:

@@ -1,12 +1,11 @@
 """Rollout workers: each hosts one env and a player of the algorithm and plays batches of trials.
 
-``Worker`` is plain Python (the in-process tests use it directly); :func:`remote_worker_class` wraps it
-as a Ray actor class (``num_cpus=1``, ``max_restarts``; ``max_task_retries=0`` so the driver *sees* a
-death and re-submits the batch itself, see :mod:`trainers.distributed.learner`). What it plays comes
-from the algorithm's :class:`trainers.distributed.program.Program` (``program.player``; the modular
-algorithm's is a ``RecordingTeam``). A restarted actor re-runs ``__init__`` (fresh env and player, the
-program's ``shared`` object fetched again from Ray's object store, where the driver holds it for the
-whole run) and needs nothing else: every batch brings the tables it is to be played on.
+``Worker`` is plain Python (the in-process run of an algorithm without a ``local`` player uses it
+directly); :func:`remote_worker_class` wraps it as a Ray actor class (``num_cpus=1``, ``max_restarts``;
+``max_task_retries=0`` so the driver *sees* a death and re-submits the batch itself). A restarted actor
+re-runs ``__init__`` (fresh env and player, the algorithm's ``shared`` object fetched again from Ray's
+object store, where the driver holds it for the whole run) and needs nothing else: every batch brings
+the master version it is to be played on.
 """
 
 from __future__ import annotations
@@ -16,48 +15,35 @@ import pickle
 import time
 from typing import Any
 
-from trainers.distributed.program import TrialResult, program_for
+from trainers.algorithm import Algorithm, TrialResult
 
 
 class Worker:
-    """One env + one player of the algorithm; ``run_batch`` plays consecutive trials on given tables.
+    """One env + one player of ``algorithm``; ``run_batch`` plays consecutive trials on a given version.
 
-    ``shared``: the program's ``setup`` result (the gate's behaviour modules; None for modular); the
-    learner passes a reference to it in Ray's object store, which Ray resolves before ``__init__``."""
+    ``config``: the run's config as ``model_dump(mode="json")`` (a worker validates it with the
+    algorithm's own schema); ``shared``: the algorithm's ``setup`` result."""
 
-    def __init__(self, config_data: dict[str, Any], shared: Any = None):
-        from trainers.config import validate_config
-
-        self.config = validate_config(config_data)
-        program = program_for(self.config)
-        self.env = program.make_env(self.config, playing=True)
-        self.team = program.player(self.config, self.env, shared)
-        self.loaded_version: int | None = None
+    def __init__(self, algorithm: Algorithm, config_data: dict[str, Any], shared: Any = None):
+        self.config = algorithm.parse_config(config_data)
+        self.env = algorithm.make_env(self.config, playing=True)
+        self.player = algorithm.player(self.config, self.env, shared)
 
     def pid(self) -> int:
         return os.getpid()
 
-    def ping(self) -> bool:
-        return True
+    def run_batch(self, trials: list[int], version: int, published: bytes) -> dict[str, Any]:
+        """Play ``trials`` in order, starting from master version ``version`` (``published``: the
+        algorithm's ``publish`` of it, pickled; a player may unpickle it its own way, ``loads``).
 
-    def run_batch(self, trials: list[int], version: int, tables: dict | bytes) -> dict[str, Any]:
-        """Play ``trials`` in order, starting from ``tables`` (master version ``version``, as the
-        program publishes it; the learner sends it pickled, by value or through the object store).
-
-        The player learns from its own trials within the batch (as the single-process run does); the
-        master applies the returned experience. Returns ``{"results": [TrialResult...], "load_s",
-        "load_cpu_s" (this thread's CPU time of the load), "play_s", "pid"}``.
-        """
+        Returns ``{"results": [TrialResult...], "load_s", "load_cpu_s", "play_s", "pid"}`` (the load's
+        wall and thread-CPU seconds, for ``perf/`` figures)."""
         t0, c0 = time.perf_counter(), time.thread_time()
-        if isinstance(tables, bytes):    # a player may unpickle into the memory of its old tables
-            tables = getattr(self.team, "loads", pickle.loads)(tables)
-        self.team.load(tables)          # always: the local copy has learned from the previous batch
-        self.loaded_version = version
+        self.player.load(getattr(self.player, "loads", pickle.loads)(published))  # always: it learned since
         load_s, load_cpu_s = time.perf_counter() - t0, time.thread_time() - c0
-        results: list[TrialResult] = [self.team.play(self.env, k) for k in trials]  # each on its own stream
+        results: list[TrialResult] = [self.player.play(self.env, k) for k in trials]
         return {"results": results, "load_s": load_s, "load_cpu_s": load_cpu_s,
-                "play_s": time.perf_counter() - t0 - load_s,
-                "pid": os.getpid()}
+                "play_s": time.perf_counter() - t0 - load_s, "pid": os.getpid()}
 
     def close(self) -> None:
         self.env.close()

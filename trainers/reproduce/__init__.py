@@ -22,7 +22,7 @@ from pathlib import Path
 
 def reproduce(name: str, out: str | Path, *, seeds: int = 3, workers: int | None = None,
               overrides: list[str] | None = None, eval_trials: int = 500) -> dict:
-    from trainers.config import ConfigError
+    from trainers.errors import ConfigError
 
     out = Path(out)
     if out.exists() and not out.is_dir():

@@ -39,6 +39,7 @@ def train_one(config_path: str, overrides: list[str], seed: int, run_dir: str) -
     import shutil
 
     from trainers import registry, run_dir as rd
+    from trainers.distributed import Options, train
 
     config = resolve(config_path, overrides, seed)
     path = Path(run_dir)
@@ -46,11 +47,12 @@ def train_one(config_path: str, overrides: list[str], seed: int, run_dir: str) -
         return str(path)
     if path.exists():
         shutil.rmtree(path)
-    entry = registry.get_algo(config.algo.name)
     path = rd.make_run_dir(config, path)
     with rd.MetricsLogger(path, tensorboard=config.logging.tensorboard,
                           log_every=config.logging.log_every) as logger:
-        entry.run(config, registry.RunContext(path, logger))
+        # in this process (reproduce runs many at once): only the final checkpoint
+        train(registry.get_algo(config.algo.name), config, rd.RunContext(path, logger),
+              Options(workers=0, checkpoint_every=0))
     return str(path)
 
 

@@ -2,7 +2,7 @@
 
 ``fig13``: ``configs/offense5on4.yaml`` (with the receivers' estimators) for seeds 0..K-1;
 ``fig15``: the same plus ``configs/offense5on4_no_estimators.yaml`` (the comparison the figure makes).
-The behaviour modules are pretrained once (cached, see :mod:`trainers.experiments.gate`) before the
+The behaviour modules are pretrained once (cached, see :mod:`trainers.algorithms.gate.behaviours`) before the
 runs start. Every run is then evaluated ``--eval-trials`` times 100 % greedy (``epsilon 0``) and 100 %
 random (``epsilon 1``), as ``mas eval`` does. Writes into ``DIR``:
 
@@ -74,7 +74,7 @@ def summarize(recs_per_seed: list[list[dict]]) -> dict:
 
 def run(out: Path, *, seeds: int, workers: int | None, overrides: list[str], eval_trials: int = 500,
         figure: str = "fig13") -> dict:
-    from trainers.experiments.gate import load_or_pretrain
+    from trainers.algorithms.gate.behaviours import load_or_pretrain
 
     out.mkdir(parents=True, exist_ok=True)
     names = ["estimators"] if figure == "fig13" else ["estimators", "no_estimators"]

@@ -32,7 +32,7 @@ PAPER = ((59.0, 23.0, 18.0), (52.7, 34.3, 13.0), (25.6, 55.0, 19.4), (26.0, 59.3
 
 def eval_one(run_dir: str, passer: list[int], interceptor: list[int], trials: int, seed: int) -> dict | None:
     """One row for one run (a worker-process entry point); None if an agent lacks a needed module."""
-    from trainers.config import ConfigError
+    from trainers.errors import ConfigError
     from trainers.evaluate import evaluate_run
 
     try:

@@ -6,7 +6,7 @@
 * ``--workers 0`` — the single-process run in the driver, no Ray (the baseline);
 * ``--workers 1`` — one Ray worker (the default ``max_staleness`` is 0 there: the sequential schedule;
   it differs from ``--workers 0`` in drawing each trial's action noise from its own stream, see
-  :func:`trainers.distributed.program.trial_rng`, and in leaving module assignment to the learner);
+  :func:`trainers.algorithms.modular.plugin.trial_rng`, and in leaving module assignment to the learner);
 * ``--workers 2`` and ``--workers 4`` — the default schedule (:meth:`trainers.distributed.Options.schedule`:
   batch 8 and staleness 8 on 2 workers, batch 1 and staleness 3 on 4), so trials are played on tables
   that lack up to that many earlier trials. ``batch=B`` runs every count at ``--batch B`` instead
@@ -48,9 +48,8 @@ DEFAULT_CONFIG = CONFIGS / "pass3on1_multi_schedule.yaml"
 
 def train(config, run_dir: Path, workers: int, batch: int | None) -> None:
     """One run of ``config`` on ``workers`` workers into ``run_dir`` (skipped when already finished)."""
-    from trainers import run_dir as rd
-    from trainers.distributed import Options, run
-    from trainers.registry import RunContext
+    from trainers import registry, run_dir as rd
+    from trainers.distributed import Options, train as train_run
     from trainers.reproduce.common import finished
 
     if finished(run_dir, config):
@@ -59,7 +58,8 @@ def train(config, run_dir: Path, workers: int, batch: int | None) -> None:
         shutil.rmtree(run_dir)
     path = rd.make_run_dir(config, run_dir)
     with rd.MetricsLogger(path, tensorboard=config.logging.tensorboard, log_every=config.logging.log_every) as log:
-        run(config, RunContext(path, log), Options(workers=workers, batch=batch, checkpoint_every=0))
+        train_run(registry.get_algo(config.algo.name), config, rd.RunContext(path, log),
+                  Options(workers=workers, batch=batch, checkpoint_every=0))
 
 
 def run(out: Path, *, seeds: int, overrides: list[str], config_path: Path | None = None,
@@ -72,7 +72,7 @@ def run(out: Path, *, seeds: int, overrides: list[str], config_path: Path | None
     stage = int(first.game.options.get("schedule_stage", 250))
     started = not ray.is_initialized()
     if started and any(worker_counts):
-        from trainers.distributed.learner import runtime_env
+        from trainers.distributed.ray_pool import runtime_env
 
         ray.init(address="local", num_cpus=max(worker_counts), runtime_env=runtime_env(),
                  include_dashboard=False, log_to_driver=False)
