@@ -98,6 +98,11 @@ Info per agent: "frames" (physics frames the step advanced), "passes" (completed
     "received", "loose", "time_cap", "goal", "interception", "out", "timeout"), "trial", "outcome" (at
     the end); offence agents also "receivers" (teammates' agent names in receiver order), defence
     agents "role" ("intercept" or "block").
+    With `info_format="numeric"` (for torchrl's `PettingZooWrapper`) the same keys carry numbers, and
+    all of them at reset and at every step: "outcome" 0 while the episode goes on, 1 success, 2
+    failure, 3 draw; "event" 0 start, 1 received, 2 loose, 3 time_cap, 4 goal, 5 interception, 6 out,
+    7 timeout; "role" 0 intercept, 1 block; "receivers" int64 (4,), the teammates' indices i of
+    offense_i; "passer" a bool; "frames", "passes", "trial" ints. The default "full" is the text above.
 Reset options: {"trial": k} sets the trial counter; {"scene": {"offense": 5 × (x, y, heading),
     "defense": 4 × (x, y, heading), "ball": (x, y), "ball_vel": (vx, vy) (optional)}} places everything
     (scripted test situations). Other reset keys are ignored (PettingZoo's API test passes arbitrary
@@ -132,6 +137,8 @@ OFF = tuple(range(N_OFF))
 DEF = tuple(range(N_OFF, N_OFF + N_DEF))
 BALL = N_OFF + N_DEF
 DRIBBLE_SHOOT = 4
+# Why a step ended, in the numeric infos' code order.
+EVENTS = ("start", "received", "loose", "time_cap", "goal", "interception", "out", "timeout")
 OFFENCE_AGENTS = [f"offense_{i}" for i in range(N_OFF)]
 DEFENCE_AGENTS = [f"defense_{j}" for j in range(N_DEF)]
 AGENT_BODY = {**{a: i for i, a in enumerate(OFFENCE_AGENTS)}, **{a: N_OFF + j for j, a in enumerate(DEFENCE_AGENTS)}}
@@ -188,6 +195,7 @@ class Offense5on4Options:
     reward_dribble: float = 0.05
     defense_reward: Literal["negative", "zero"] = "negative"
     render_mode: Literal["rgb_array", "human"] | None = None
+    info_format: Literal["full", "numeric"] = "full"  # see "Info per agent" above
 
     def validate(self) -> None:
         for name in ("max_time", "decision_time", "formation_length", "formation_width", "loose_speed"):
@@ -206,10 +214,11 @@ class Offense5on4Options:
 class Offense5on4Env(SoccerParallelEnv):
     possible_agents = OFFENCE_AGENTS + DEFENCE_AGENTS
     OBS_NAMES = OBS_NAMES
+    INFO_CODES = {**SoccerParallelEnv.INFO_CODES, "event": EVENTS, "role": ("intercept", "block")}
 
     def __init__(self, **options):
         self.opt = opt = parse_options(Offense5on4Options, options)
-        super().__init__(opt.render_mode)
+        super().__init__(opt.render_mode, opt.info_format)
         self.world = w = World(N_OFF + N_DEF)
         self.sensors = Sensors(NormalCamera(), OmniCamera(),
                                SensorNoise(opt.noise_image, opt.noise_bearing, opt.noise_distance))

@@ -43,6 +43,10 @@ End: success when the ball, after the passer's kick, reaches a receiver's kick r
     enters a goal, stops after the kick, or `max_time` s pass (truncation).
 Info per agent: "frames" (physics frames the step advanced), "passes" (1 after the kick), "outcome"
     (at the end), "side" (the scripted interceptor's side this trial), "trial" (the trial counter).
+    With `info_format="numeric"` (for torchrl's `PettingZooWrapper`) the same keys carry numbers, and
+    all of them at reset and at every step: "outcome" 0 while the episode goes on, 1 success, 2
+    failure, 3 draw; "side" 0 left, 1 right; "frames", "passes", "trial" ints. The default "full" is
+    the text above.
 Reset options: {"trial": k} sets the trial counter (for the schedule); {"side": "left"|"right"}
     forces the scripted side for this trial. Other reset keys are ignored (PettingZoo's API test
     passes arbitrary ones); construction options, by contrast, are all checked.
@@ -94,6 +98,7 @@ class Pass3on1Options:
     reward_success: float = 1.0
     reward_failure: float = -1.0
     render_mode: Literal["rgb_array", "human"] | None = None
+    info_format: Literal["full", "numeric"] = "full"  # see "Info per agent" above
 
     def validate(self) -> None:
         for name in ("schedule_stage", "action_repeat", "macro_frames"):
@@ -106,10 +111,11 @@ class Pass3on1Options:
 class Pass3on1Env(SoccerParallelEnv):
     possible_agents = ["passer_0", "interceptor_0"]
     OBS_NAMES = OBS_NAMES
+    INFO_CODES = {**SoccerParallelEnv.INFO_CODES, "side": ("left", "right")}
 
     def __init__(self, **options):
         self.opt = opt = parse_options(Pass3on1Options, options)
-        super().__init__(opt.render_mode)
+        super().__init__(opt.render_mode, opt.info_format)
         self.world = World(4)
         self.sensors = Sensors(NormalCamera(), OmniCamera(),
                                SensorNoise(opt.noise_image, opt.noise_bearing, opt.noise_distance))

@@ -13,22 +13,34 @@ from envs.render import FieldRenderer
 from envs.world import World
 
 OUTCOMES = ("success", "failure", "draw")
+INFO_FORMATS = ("full", "numeric")
 
 
 class SoccerParallelEnv(ParallelEnv):
     """Base of the games. Subclasses set `possible_agents`, `_obs_size`, `_n_actions`, `world`, `colours`
-    and implement `_reset_scene(options)`, `_observe(agent)` and `_advance(actions) -> (rewards, done,
-    truncated)`."""
+    and implement `_reset_scene(options)`, `_observe(agent)`, `_info(agent)` and `_advance(actions) ->
+    (rewards, done, truncated)`.
+
+    Infos come in two formats (the games' `info_format` option): "full", what `_info` returns (text
+    values: outcome, side, event, role, agent names); "numeric", every value a number, bool or
+    fixed-shape int64 array under the same keys at reset and at every step, as torchrl's
+    `PettingZooWrapper` needs: a text value becomes its index in `INFO_CODES[key]` (outcome 0 while the
+    episode goes on), a list of agent names the agents' indices (`offense_3` -> 3)."""
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 30}
     OBS_NAMES: dict[str, tuple[str, ...]] = {}  # per agent: the name of every observation entry
+    # Per info key with text values: the values in code order (code = index), for the numeric format.
+    INFO_CODES: dict[str, tuple] = {"outcome": (None,) + OUTCOMES}
     world: World
     colours: list[tuple[int, int, int]]
 
-    def __init__(self, render_mode: str | None = None):
+    def __init__(self, render_mode: str | None = None, info_format: str = "full"):
         if render_mode not in (None, "rgb_array", "human"):
             raise ValueError(f"render_mode {render_mode!r} is not one of None, 'rgb_array', 'human'")
+        if info_format not in INFO_FORMATS:
+            raise ValueError(f"info_format {info_format!r} is not one of {list(INFO_FORMATS)}")
         self.render_mode = render_mode
+        self._infos_of = self._info if info_format == "full" else self._numeric_info
         self._renderer: FieldRenderer | None = None
         self._np_random, _ = seeding.np_random(None)
         self.agents: list[str] = []
@@ -64,6 +76,18 @@ class SoccerParallelEnv(ParallelEnv):
             raise ValueError(f"actions for agents that are not live: {sorted(extra)}")
         return checked
 
+    def _numeric_info(self, agent: str) -> dict:
+        """`_info(agent)` in the numeric format (see the class docstring)."""
+        out = {"outcome": 0}
+        codes = self.INFO_CODES
+        for key, value in self._info(agent).items():
+            if key in codes:
+                value = codes[key].index(value)
+            elif isinstance(value, list):
+                value = np.array([int(name.rsplit("_", 1)[1]) for name in value], dtype=np.int64)
+            out[key] = value
+        return out
+
     # ------------------------------------------------------------------------------ API
     def reset(self, seed: int | None = None, options: dict | None = None):
         if seed is not None:
@@ -71,7 +95,7 @@ class SoccerParallelEnv(ParallelEnv):
         self.agents = list(self.possible_agents)
         self._reset_scene(options or {})
         observations = self._observe_all()
-        infos = {a: self._info(a) for a in self.agents}
+        infos = {a: self._infos_of(a) for a in self.agents}
         return observations, infos
 
     def step(self, actions: dict):
@@ -82,7 +106,7 @@ class SoccerParallelEnv(ParallelEnv):
         observations = self._observe_all()
         terms = {a: terminated for a in self.agents}
         truncs = {a: truncated and not terminated for a in self.agents}
-        infos = {a: self._info(a) for a in self.agents}
+        infos = {a: self._infos_of(a) for a in self.agents}
         if self.render_mode == "human":
             self.render()
         if terminated or truncated:

@@ -103,3 +103,44 @@ def test_agent_names_are_team_and_index():
     assert envs.make("pass3on1").possible_agents == ["passer_0", "interceptor_0"]
     assert envs.make("offense5on4").possible_agents == [f"offense_{i}" for i in range(5)] + [
         f"defense_{j}" for j in range(4)]
+
+
+def _check_numeric(full: dict, numeric: dict, codes: dict, keys: dict) -> None:
+    for agent, info in numeric.items():
+        assert set(info) == keys[agent] == set(full[agent]) | {"outcome"}, agent
+        for key, value in info.items():
+            want = full[agent].get(key)
+            if key in codes:
+                assert isinstance(value, int) and codes[key][value] == want, (agent, key, value, want)
+            elif isinstance(want, list):
+                assert value.dtype == np.int64 and value.tolist() == [int(a.rsplit("_", 1)[1]) for a in want]
+            else:
+                assert isinstance(value, (bool, int)) and value == want, (agent, key, value, want)
+
+
+@pytest.mark.parametrize("name", GAME_NAMES)
+def test_numeric_infos_keep_their_keys_hold_numbers_and_decode_to_the_full_ones(name):
+    full, numeric = envs.make(name), envs.make(name, info_format="numeric")
+    codes = numeric.INFO_CODES
+    doc = " ".join(_module(name).__doc__.split())
+    for key, values in codes.items():  # the codes the game's documentation gives, e.g. "2 failure"
+        for code, value in enumerate(values):
+            if value is not None:
+                assert f"{code} {value}" in doc, (key, code, value)
+    rng = np.random.default_rng(4)
+    obs_f, info_f = full.reset(seed=4)
+    obs_n, info_n = numeric.reset(seed=4)
+    keys = {a: set(info) for a, info in info_n.items()}
+    ends = 0
+    for step in range(400):
+        _check_numeric(info_f, info_n, codes, keys)
+        assert all(obs_f[a].tobytes() == obs_n[a].tobytes() for a in obs_f)
+        if not full.agents:
+            ends += 1
+            obs_f, info_f = full.reset(seed=step)
+            obs_n, info_n = numeric.reset(seed=step)
+            continue
+        actions = {a: int(rng.integers(full.action_space(a).n)) for a in full.agents}
+        obs_f, _, _, _, info_f = full.step(actions)
+        obs_n, _, _, _, info_n = numeric.step(actions)
+    assert ends >= 2
