@@ -23,6 +23,8 @@ Command = tuple[float, float, float, int]
 
 POS_GAIN = 2.5  # 1/s: position error -> speed
 TURN_GAIN = 5.0  # 1/s: heading error -> turn rate
+BLOCK_FRACTION = 0.35  # where `block_pass_way` stands on the pass line, from the ball
+DRIBBLE_SPEED_RATIO = 0.9  # a dribbler's speed over its top speed
 
 
 def _wrap(a: float) -> float:
@@ -43,9 +45,10 @@ def ball(world: World) -> tuple[float, float, float, float]:
 
 def go_to(world: World, i: int, tx: float, ty: float, face: float, speed: float | None = None,
           ball_mode: int = BALL_FREE) -> Command:
-    """Drive robot i towards (tx, ty) while turning to absolute heading `face`."""
+    """Drive robot i towards (tx, ty) at up to `speed` (by default its top speed) while turning to
+    absolute heading `face`."""
     th, x, y = world.s[i][:3]
-    vmax = world.params.max_speed if speed is None else speed
+    vmax = world.max_speeds[i] if speed is None else speed
     ex, ey = tx - x, ty - y
     dist = math.hypot(ex, ey)
     v = min(vmax, POS_GAIN * dist)
@@ -108,7 +111,7 @@ def turn_around_ball(world: World, i: int, direction: int, radius: float = 0.55,
     return go_to(world, i, gx, gy, math.atan2(by - y, bx - x))
 
 
-def block_pass_way(world: World, i: int, rx: float, ry: float, fraction: float = 0.35) -> Command:
+def block_pass_way(world: World, i: int, rx: float, ry: float, fraction: float = BLOCK_FRACTION) -> Command:
     """Stand on the pass line from the ball to a receiver at (rx, ry), `fraction` of the way along."""
     bx, by = xy(world, world.n_robots)
     gx, gy = bx + fraction * (rx - bx), by + fraction * (ry - by)
@@ -146,10 +149,11 @@ def receive(world: World, i: int, home_x: float, home_y: float) -> Command:
     return go_to(world, i, home_x, home_y, face, ball_mode=BALL_HOLD)
 
 
-def dribble_to(world: World, i: int, tx: float, ty: float) -> Command:
-    """Carry the ball with the ball-handling device towards (tx, ty); fetch it first if needed."""
+def dribble_to(world: World, i: int, tx: float, ty: float, speed_ratio: float = DRIBBLE_SPEED_RATIO) -> Command:
+    """Carry the ball with the ball-handling device towards (tx, ty) at `speed_ratio` of the robot's top
+    speed; fetch it first if needed."""
     if i in world.in_region or world.last_touch == i and _holding(world, i):
-        return go_to(world, i, tx, ty, face_point(world, i, tx, ty), speed=0.9 * world.params.max_speed,
+        return go_to(world, i, tx, ty, face_point(world, i, tx, ty), speed=speed_ratio * world.max_speeds[i],
                      ball_mode=BALL_HOLD)
     return approach_and_kick(world, i, tx, ty, ball_mode=BALL_HOLD)
 
@@ -198,7 +202,7 @@ def intercept_point(world: World, i: int, horizon: float = 3.0, tol: float = 0.0
     if speed <= 0.3:
         return bx, by
     ux, uy = vx / speed, vy / speed
-    decel, vmax, r = p.ball_rolling_decel, p.max_speed, p.robot_radius
+    decel, vmax, r = p.ball_rolling_decel, world.max_speeds[i], p.robot_radius
     t_stop = speed / decel
     t = 0.0
     while True:
@@ -227,11 +231,11 @@ def pass_and_go(world: World, i: int, gx: float, gy: float, stop: float = 2.0) -
 
 def go_to_gazing(world: World, jobs: list[float], out: np.ndarray) -> None:
     """`go_to` for many robots at once, each gazing at the ball: `jobs` is flat, i, tx, ty, i, tx, ty,
-    ...; for each, `out[i]` = (xd, yd, wd) driving robot i to (tx, ty) at up to the speed limit. `out`
+    ...; for each, `out[i]` = (xd, yd, wd) driving robot i to (tx, ty) at up to its top speed. `out`
     is an (n_robots, 3) float array such as `world.commands`. Compiled (`envs.kernels`): as a Python
     loop it was ~9k instructions per robot, the largest part of a 5-on-4 frame's scripts; flat jobs
     pack without a per-robot tuple."""
     rows = np.empty((len(jobs) // 3, 3))
     _pack_into(f"{len(jobs)}d", rows, 0, *jobs)
     _, bx, by = world.s[world.n_robots][:3]  # the ball's row of `_flat` misses a hold's move
-    gaze_commands(world._flat, rows, out, bx, by, world.params.max_speed, POS_GAIN, TURN_GAIN)
+    gaze_commands(world._flat, rows, out, bx, by, world._speed_array, POS_GAIN, TURN_GAIN)

@@ -4,7 +4,8 @@
   spacing receivers keep to their nearest teammates;
 - `assign_slots`: which receiver takes which corner (least total squared travel);
 - `mark_pairs`: which defender blocks which receiver (nearest pairs first, one defender per receiver);
-- `open_goal_point`: where in the goal mouth to shoot (farthest from every robot's body);
+- `open_goal_point`, `open_goal_gap`: where in the goal mouth to shoot (farthest from every robot's
+  body), and how clear that shot is;
 - `teammate_order`: the documented order of the receivers as one player sees them.
 
 Positions are (x, y) tuples in the field frame of `envs.field`. `assign_slots` and `mark_pairs` run
@@ -72,10 +73,8 @@ def _segment_distance(px: float, py: float, qx: float, qy: float, x: float, y: f
     return math.hypot(px + t * dx - x, py + t * dy - y)
 
 
-def open_goal_point(field: FieldSpec, px: float, py: float, blockers: list[tuple[float, float]],
-                    side: int = 1, margin: float = 0.25, n: int = 5) -> tuple[float, float]:
-    """Aim point on the goal line of goal `side` for a shot from (px, py): of `n` points spread over the
-    mouth (`margin` m inside each post), the one whose shot line passes farthest from every blocker."""
+def _open_goal(field: FieldSpec, px: float, py: float, blockers: list[tuple[float, float]], side: int,
+               margin: float, n: int) -> tuple[tuple[float, float], float]:
     gx = side * field.half_length
     half = field.goal_width / 2.0 - margin
     best, best_gap = (gx, 0.0), -1.0
@@ -84,7 +83,21 @@ def open_goal_point(field: FieldSpec, px: float, py: float, blockers: list[tuple
         gap = min((_segment_distance(px, py, gx, gy, bx, by) for bx, by in blockers), default=math.inf)
         if gap > best_gap + 1e-9:
             best, best_gap = (gx, gy), gap
-    return best
+    return best, best_gap
+
+
+def open_goal_point(field: FieldSpec, px: float, py: float, blockers: list[tuple[float, float]],
+                    side: int = 1, margin: float = 0.25, n: int = 5) -> tuple[float, float]:
+    """Aim point on the goal line of goal `side` for a shot from (px, py): of `n` points spread over the
+    mouth (`margin` m inside each post), the one whose shot line passes farthest from every blocker."""
+    return _open_goal(field, px, py, blockers, side, margin, n)[0]
+
+
+def open_goal_gap(field: FieldSpec, px: float, py: float, blockers: list[tuple[float, float]],
+                  side: int = 1, margin: float = 0.25, n: int = 5) -> float:
+    """How clear the shot at `open_goal_point` is: the distance (m) from its shot line to the nearest
+    blocker's centre (`kernels_offense.open_goal_gap` compiles it for the 5-on-4 dribbler)."""
+    return _open_goal(field, px, py, blockers, side, margin, n)[1]
 
 
 def teammate_order(s: list, me: int, mates: list[int], mode: str) -> list[int]:

@@ -77,8 +77,16 @@ def py_hypot(x, y):
     return h / scale
 
 
-# limits: [max_speed, max_speed², max_accel·dt, (max_accel·dt)², max_turn, max_turn_accel·dt,
-#          ball_rolling_decel·dt]
+# limits: [max_accel·dt, (max_accel·dt)², max_turn, max_turn_accel·dt, ball_rolling_decel·dt], then per
+#         robot i its own top speed and its square at LIMIT_SPEEDS + 2i, + 2i + 1 (`World._limits`)
+LIMIT_SPEEDS = 5
+
+
+def limits_size(n_robots: int) -> int:
+    """Length of `body_velocities`' limits for `n_robots` robots."""
+    return LIMIT_SPEEDS + 2 * n_robots
+
+
 _SIGNATURE = "void(float64[::1], float64[:, ::1], float64[:, ::1], float64[::1], float64, float64, float64)"
 
 
@@ -90,10 +98,11 @@ def body_velocities(state, commands, out, limits, ball_vx, ball_vy, ball_w):
     commands: (n, 3) desired (xd, yd, wd) per robot in its own frame. The ball's (vx, vy, w) is its
     velocity now (as `World.s` has it), slowed here by the rolling deceleration.
     """
-    vmax, vmax2, acc, acc2, wmax, wacc = limits[0], limits[1], limits[2], limits[3], limits[4], limits[5]
+    acc, acc2, wmax, wacc = limits[0], limits[1], limits[2], limits[3]
     n = commands.shape[0]
     for i in range(n):
         j = 6 * i
+        vmax, vmax2 = limits[LIMIT_SPEEDS + 2 * i], limits[LIMIT_SPEEDS + 2 * i + 1]
         th, cvx, cvy, cw = state[j], state[j + 3], state[j + 4], state[j + 5]
         xd, yd, wd = commands[i, 0], commands[i, 1], commands[i, 2]
         sp2 = xd * xd + yd * yd
@@ -112,7 +121,7 @@ def body_velocities(state, commands, out, limits, ball_vx, ball_vy, ball_w):
     bs = py_hypot(ball_vx, ball_vy)  # constant rolling deceleration until the ball stops
     k = 0.0
     if bs > 1e-9:
-        k = bs - limits[6]
+        k = bs - limits[4]
         k = (k if k > 0.0 else 0.0) / bs
     out[n, 0], out[n, 1], out[n, 2] = ball_vx * k, ball_vy * k, ball_w * 0.9
 
@@ -209,15 +218,17 @@ def _gaze(state, out, i, tx, ty, bx, by, vmax, pos_gain, turn_gain):
     out[i, 2] = turn_gain * ((math.atan2(by - y, bx - x) - th + math.pi) % (2.0 * math.pi) - math.pi)
 
 
-_GAZE_SIGNATURE = "void(float64[::1], float64[:, ::1], float64[:, ::1], float64, float64, float64, float64, float64)"
+_GAZE_SIGNATURE = ("void(float64[::1], float64[:, ::1], float64[:, ::1], float64, float64, float64[::1], float64, "
+                   "float64)")
 
 
 @njit(_GAZE_SIGNATURE, cache=True)
-def gaze_commands(state, jobs, out, bx, by, vmax, pos_gain, turn_gain):
+def gaze_commands(state, jobs, out, bx, by, speeds, pos_gain, turn_gain):
     """For every row (i, tx, ty) of `jobs`: out[i] = (xd, yd, wd) driving robot i to (tx, ty) at up to
-    `vmax`, turning to face the ball at (bx, by) (see `envs.behaviours.go_to_gazing`)."""
+    its speed `speeds[i]`, turning to face the ball at (bx, by) (see `envs.behaviours.go_to_gazing`)."""
     for r in range(jobs.shape[0]):
-        _gaze(state, out, int(jobs[r, 0]), jobs[r, 1], jobs[r, 2], bx, by, vmax, pos_gain, turn_gain)
+        i = int(jobs[r, 0])
+        _gaze(state, out, i, jobs[r, 1], jobs[r, 2], bx, by, speeds[i], pos_gain, turn_gain)
 
 
 @njit("UniTuple(float64, 2)(float64, float64, float64, float64, float64, float64, float64)", cache=True)

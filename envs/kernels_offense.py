@@ -11,7 +11,7 @@ numba's dispatch costs ~0.06 µs per scalar argument and ~0.2 µs per array, so 
 travel packed in two, and with them the scalars that change only at a decision, a kick or a replan:
 `ints` = modes (9) | pass-and-go frames (5) | marks (3 × 2) | passer, macro kind, receiver, catcher,
 idle ball mode, interceptor; `floats` = formation slots (5 × 2) | `offense_commands` constants
-(K_N) | `World` limits (7) | the macro's target (x, y) | the interception point (x, y). The game keeps
+(K_N) | `World` limits (`kernels.limits_size`) | the macro's target (x, y) | the interception point (x, y). The game keeps
 views of the parts and writes the scalars when they change.
 """
 
@@ -23,12 +23,14 @@ from numba import njit
 import numpy as np
 
 from envs.kernels import (_detour, _gaze, _go_to, _wrap, around_area, best_assignment, body_velocities,
-                          nearest_pairs, py_hypot)
+                          limits_size, nearest_pairs, py_hypot)
 
 
-# consts of `offense_commands` (see `Offense5on4Env.__init__`)
+# consts of `offense_commands` and `passer_command` (see `Offense5on4Env.__init__`); K_VMAX is the
+# offence's top speed, K_VMAX_DEF the defence's; K_SHOT_RULE 0 shoots when pressed, 1 on a clear line
 (K_VMAX, K_POS_GAIN, K_TURN_GAIN, K_GX, K_STOP, K_GAP, K_X_IN, K_Y_IN, K_DEPTH_PAD, K_HALF_LENGTH,
- K_PAD, K_REACH, K_HOLDING, K_KICK_SPEED, K_PASS_LEAD, K_SHOOT_DISTANCE, K_SHOT_RANGE, K_PRESS2, K_N) = range(19)
+ K_PAD, K_REACH, K_HOLDING, K_KICK_SPEED, K_PASS_LEAD, K_SHOOT_DISTANCE, K_SHOT_RANGE, K_PRESS2, K_VMAX_DEF,
+ K_DRIBBLE, K_SHOT_RULE, K_CLEAR_GAP, K_GOAL_HALF, K_N) = range(24)
 
 
 @njit("void(float64[::1], float64[:, ::1], int64[::1], float64[:, ::1], int64[::1], int64[:, ::1], float64[::1], "
@@ -93,7 +95,7 @@ def offense_commands(state, out, modes, slots, go_until, marks, k, passer, catch
             x, y = state[6 * d + 1], state[6 * d + 2]
             if x >= x_in - 1.0 or tx >= x_in - 1.0:  # near the area: do not cut through it
                 tx, ty = around_area(x, y, tx, ty, x_in, y_in, 0.1)
-        _gaze(state, out, d, tx, ty, bx, by, vmax, pg, tg)
+        _gaze(state, out, d, tx, ty, bx, by, k[K_VMAX_DEF], pg, tg)
 
 
 # ------------------------------------------------------------------ the 5-on-4 game's observations
@@ -324,6 +326,37 @@ def offense_plan(state, slot, marks, icpt_xy, go_until, perms, nperms, k, passer
     return icpt
 
 
+@njit("float64(float64[::1], int64, float64, float64)", cache=True)
+def open_goal_gap(state, i, gx, half_goal):
+    """`formation.open_goal_gap` for robot i's shot at the goal line x = gx (mouth half-width
+    `half_goal`), every other robot a blocker: the largest clearance of a shot line."""
+    x, y = state[6 * i + 1], state[6 * i + 2]
+    half = half_goal - 0.25
+    best_gap = -1.0
+    for m in range(5):
+        gy = -half + 2.0 * half * m / 4
+        dx, dy = gx - x, gy - y
+        n2 = dx * dx + dy * dy
+        if n2 == 0.0:
+            n2 = 1.0
+        gap = math.inf
+        for j in range(9):
+            if j == i:
+                continue
+            bx, by = state[6 * j + 1], state[6 * j + 2]
+            t = ((bx - x) * dx + (by - y) * dy) / n2
+            if 0.0 > t:  # min(max(t, 0.0), 1.0) as Python picks among equals
+                t = 0.0
+            if 1.0 < t:
+                t = 1.0
+            d = py_hypot(x + t * dx - bx, y + t * dy - by)
+            if d < gap:
+                gap = d
+        if gap > best_gap + 1e-9:
+            best_gap = gap
+    return best_gap
+
+
 @njit("int64(float64[::1], float64[:, ::1], float64[::1], int64, float64, float64, float64, float64, int64)",
       cache=True)
 def _approach_and_kick(state, out, k, i, tx, ty, bx, by, ball_mode):
@@ -367,17 +400,20 @@ def passer_command(state, out, k, i, kind, r, tx, ty, bx, by, in_region, last_to
         tx, ty = rx + state[6 * r + 3] * lead, ry + state[6 * r + 4] * lead
     elif kind == 1:
         dist = py_hypot(tx - x, y)
-        pressed = False
+        shoot = False
         if dist < k[K_SHOT_RANGE]:
-            for d in range(5, 9):
-                if (state[6 * d + 1] - x) ** two + (state[6 * d + 2] - y) ** two < k[K_PRESS2]:
-                    pressed = True
-                    break
-        if dist < k[K_SHOOT_DISTANCE] or pressed:
+            if k[K_SHOT_RULE] == 0.0:  # pressed: a defender this close
+                for d in range(5, 9):
+                    if (state[6 * d + 1] - x) ** two + (state[6 * d + 2] - y) ** two < k[K_PRESS2]:
+                        shoot = True
+                        break
+            else:  # a clear line to the mouth
+                shoot = open_goal_gap(state, i, k[K_GX], k[K_GOAL_HALF]) >= k[K_CLEAR_GAP]
+        if dist < k[K_SHOOT_DISTANCE] or shoot:
             return -1
         # behaviours.dribble_to
         if in_region or last_touch and py_hypot(bx - x, by - y) < k[K_HOLDING]:
-            _go_to(state, out, i, tx, ty, math.atan2(ty - y, tx - x), 0.9 * k[K_VMAX], k[K_POS_GAIN],
+            _go_to(state, out, i, tx, ty, math.atan2(ty - y, tx - x), k[K_DRIBBLE] * k[K_VMAX], k[K_POS_GAIN],
                    k[K_TURN_GAIN])
             return 2
         return _approach_and_kick(state, out, k, i, tx, ty, bx, by, 2)
@@ -400,7 +436,7 @@ INT_KIND, INT_R, INT_CATCHER, INT_IDLE, INT_ICPT = INT_PASSER + 1, INT_PASSER + 
     INT_PASSER + 5
 INT_N = INT_PASSER + 6
 FLOAT_SLOTS, FLOAT_K, FLOAT_LIMITS = 0, 2 * N_OFF, 2 * N_OFF + K_N
-FLOAT_AIM = FLOAT_LIMITS + 7
+FLOAT_AIM = FLOAT_LIMITS + limits_size(N_ROBOTS)
 FLOAT_ICPT = FLOAT_AIM + 2
 FLOAT_N = FLOAT_ICPT + 2
 

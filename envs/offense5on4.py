@@ -130,7 +130,7 @@ from envs.options import parse_options
 from envs.render import CYAN, MAGENTA
 from envs.sensors import NormalCamera, OmniCamera, SensorNoise, Sensors
 from envs.soccer_env import SoccerParallelEnv
-from envs.world import BALL_FREE, BALL_HOLD, World
+from envs.world import BALL_FREE, BALL_HOLD, PhysicsParams, World
 
 N_OFF, N_DEF = 5, 4
 OFF = tuple(range(N_OFF))
@@ -196,6 +196,13 @@ class Offense5on4Options:
     defense_reward: Literal["negative", "zero"] = "negative"
     render_mode: Literal["rgb_array", "human"] | None = None
     info_format: Literal["full", "numeric"] = "full"  # see "Info per agent" above
+    # The simulator's free parameters: fixed here (class attributes, not options), options with
+    # ranges in `envs.offense5on4_v1` (which also adds the "clear_line" rule and its `clear_line_gap`).
+    offense_speed = PhysicsParams.max_speed  # m/s, top translation speed of the attackers ...
+    defense_speed = PhysicsParams.max_speed  # ... and of the defenders
+    dribble_speed_ratio = bh.DRIBBLE_SPEED_RATIO  # a dribbler's speed over its top speed
+    kick_speed = PhysicsParams.kick_speed  # m/s, the ball's speed right after a kick
+    shot_rule = "range"  # a pressed dribbler within `shot_range` shoots
 
     def validate(self) -> None:
         for name in ("max_time", "decision_time", "formation_length", "formation_width", "loose_speed"):
@@ -214,12 +221,14 @@ class Offense5on4Options:
 class Offense5on4Env(SoccerParallelEnv):
     possible_agents = OFFENCE_AGENTS + DEFENCE_AGENTS
     OBS_NAMES = OBS_NAMES
+    Options = Offense5on4Options  # a later version's options extend these
     INFO_CODES = {**SoccerParallelEnv.INFO_CODES, "event": EVENTS, "role": ("intercept", "block")}
 
     def __init__(self, **options):
-        self.opt = opt = parse_options(Offense5on4Options, options)
+        self.opt = opt = parse_options(self.Options, options)
         super().__init__(opt.render_mode, opt.info_format)
-        self.world = w = World(N_OFF + N_DEF)
+        self.world = w = World(N_OFF + N_DEF, params=PhysicsParams(kick_speed=opt.kick_speed),
+                               max_speeds=(opt.offense_speed,) * N_OFF + (opt.defense_speed,) * N_DEF)
         self.sensors = Sensors(NormalCamera(), OmniCamera(),
                                SensorNoise(opt.noise_image, opt.noise_bearing, opt.noise_distance))
         self._noisy = self.sensors.noise.enabled
@@ -248,13 +257,17 @@ class Offense5on4Env(SoccerParallelEnv):
         self._limits = self._floats[kof.FLOAT_LIMITS:kof.FLOAT_AIM]  # `World`'s, copied at each reset
         k = self._floats[kof.FLOAT_K:kof.FLOAT_LIMITS]  # constants of `kernels_offense.offense_commands`
         k[[kof.K_VMAX, kof.K_POS_GAIN, kof.K_TURN_GAIN, kof.K_GX, kof.K_STOP, kof.K_GAP]] = (
-            w.params.max_speed, bh.POS_GAIN, bh.TURN_GAIN, f.half_length, 2.0, opt.mark_gap)
+            opt.offense_speed, bh.POS_GAIN, bh.TURN_GAIN, f.half_length, 2.0, opt.mark_gap)
         k[[kof.K_X_IN, kof.K_Y_IN, kof.K_DEPTH_PAD, kof.K_HALF_LENGTH, kof.K_PAD]] = (
             self._ban_x, self._ban_y, f.penalty_depth + pad, f.half_length, pad)
         reach = w.params.robot_radius + w.params.ball_radius
         k[[kof.K_REACH, kof.K_HOLDING, kof.K_KICK_SPEED, kof.K_PASS_LEAD, kof.K_SHOOT_DISTANCE, kof.K_SHOT_RANGE,
            kof.K_PRESS2]] = (reach, reach + 0.05, w.params.kick_speed, opt.pass_lead, opt.shoot_distance,
-                            opt.shot_range, opt.dribble_stop_distance ** 2)
+                            math.inf if opt.shot_range is None else opt.shot_range, opt.dribble_stop_distance ** 2)
+        clear_line = opt.shot_rule == "clear_line"
+        k[[kof.K_VMAX_DEF, kof.K_DRIBBLE, kof.K_SHOT_RULE, kof.K_CLEAR_GAP, kof.K_GOAL_HALF]] = (
+            opt.defense_speed, opt.dribble_speed_ratio, float(clear_line), opt.clear_line_gap if clear_line else 0.0,
+            f.goal_width / 2.0)
         self._k = k
         cam, omni = self.sensors.normal_camera, self.sensors.omni_camera
         ko = np.zeros(kof.O_N)  # constants of `kernels_offense.offense_observations`, as `sensors` computes them
@@ -269,7 +282,7 @@ class Offense5on4Env(SoccerParallelEnv):
         kp[[kof.P_SHIFT, kof.P_HL, kof.P_HW, kof.P_MX, kof.P_MY]] = (
             opt.formation_shift, hl, hw, max(0.0, f.half_length - opt.start_inset - hl),
             max(0.0, f.half_width - opt.start_inset - hw))
-        kp[[kof.P_DECEL, kof.P_VMAX, kof.P_RADIUS]] = (w.params.ball_rolling_decel, w.params.max_speed, pad)
+        kp[[kof.P_DECEL, kof.P_VMAX, kof.P_RADIUS]] = (w.params.ball_rolling_decel, opt.defense_speed, pad)
         self._kp = kp
         self._icpt_xy = self._floats[kof.FLOAT_ICPT:kof.FLOAT_N]
 

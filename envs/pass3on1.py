@@ -65,7 +65,7 @@ from envs.options import parse_options
 from envs.render import CYAN, GREY, MAGENTA
 from envs.sensors import NormalCamera, OmniCamera, SensorNoise, Sensors
 from envs.soccer_env import SoccerParallelEnv
-from envs.world import BALL_FREE, BALL_HOLD, BALL_KICK, World
+from envs.world import BALL_FREE, BALL_HOLD, BALL_KICK, PhysicsParams, World
 
 PASSER, INTERCEPTOR, LEFT, RIGHT = 0, 1, 2, 3
 # Names of the observation entries, index by index (the docstring above documents them).
@@ -99,6 +99,13 @@ class Pass3on1Options:
     reward_failure: float = -1.0
     render_mode: Literal["rgb_array", "human"] | None = None
     info_format: Literal["full", "numeric"] = "full"  # see "Info per agent" above
+    # The simulator's free parameters: fixed here (class attributes, not options), options with
+    # ranges in `envs.pass3on1_v1`.
+    passer_speed = PhysicsParams.max_speed  # m/s, top translation speed of the passer ...
+    interceptor_speed = PhysicsParams.max_speed  # ... of the interceptor
+    receiver_speed = PhysicsParams.max_speed  # ... and of each receiver
+    kick_speed = PhysicsParams.kick_speed  # m/s, the ball's speed right after a kick
+    block_fraction = bh.BLOCK_FRACTION  # where the interceptor blocks, from the ball toward the receiver
 
     def validate(self) -> None:
         for name in ("schedule_stage", "action_repeat", "macro_frames"):
@@ -111,12 +118,14 @@ class Pass3on1Options:
 class Pass3on1Env(SoccerParallelEnv):
     possible_agents = ["passer_0", "interceptor_0"]
     OBS_NAMES = OBS_NAMES
+    Options = Pass3on1Options  # a later version's options extend these
     INFO_CODES = {**SoccerParallelEnv.INFO_CODES, "side": ("left", "right")}
 
     def __init__(self, **options):
-        self.opt = opt = parse_options(Pass3on1Options, options)
+        self.opt = opt = parse_options(self.Options, options)
         super().__init__(opt.render_mode, opt.info_format)
-        self.world = World(4)
+        self.world = World(4, params=PhysicsParams(kick_speed=opt.kick_speed),
+                           max_speeds=(opt.passer_speed, opt.interceptor_speed, opt.receiver_speed, opt.receiver_speed))
         self.sensors = Sensors(NormalCamera(), OmniCamera(),
                                SensorNoise(opt.noise_image, opt.noise_bearing, opt.noise_distance))
         self._noisy = self.sensors.noise.enabled
@@ -202,7 +211,7 @@ class Pass3on1Env(SoccerParallelEnv):
             c = bh.intercept(w, INTERCEPTOR)
         else:
             target = LEFT if self._interceptor_action == 0 else RIGHT
-            c = bh.block_pass_way(w, INTERCEPTOR, *bh.xy(w, target))
+            c = bh.block_pass_way(w, INTERCEPTOR, *bh.xy(w, target), opt.block_fraction)
         cmd[INTERCEPTOR], modes[INTERCEPTOR] = c[:3], BALL_HOLD
         for r in (LEFT, RIGHT):
             c = bh.receive(w, r, *self.homes[r])

@@ -31,7 +31,7 @@ import pymunk
 import pymunk.batch as pb
 
 from envs.field import FieldSpec
-from envs.kernels import body_velocities
+from envs.kernels import LIMIT_SPEEDS, body_velocities, limits_size
 
 BALL_FREE, BALL_KICK, BALL_HOLD = 0, 1, 2
 
@@ -61,7 +61,7 @@ class PhysicsParams:
     substeps: int = 2  # pymunk steps per frame; 2 keeps a 6 m/s ball from tunnelling a robot
     robot_radius: float = 0.25
     robot_mass: float = 20.0
-    max_speed: float = 1.5  # m/s, translation
+    max_speed: float = 1.5  # m/s, translation (every robot's, unless `World(max_speeds=...)` gives each its own)
     max_turn: float = 4.0  # rad/s
     max_accel: float = 3.0  # m/s^2
     max_turn_accel: float = 12.0  # rad/s^2
@@ -114,12 +114,26 @@ def _batch_data(fields: pb.BodyFields, buf: pb.Buffer):
 
 
 class World:
-    """Physics of `n_robots` robots and one ball on an MSL field."""
+    """Physics of `n_robots` robots and one ball on an MSL field. `max_speeds` (m/s, one per robot)
+    gives robots of different roles their own top translation speed; by default every robot has
+    `params.max_speed`."""
 
-    def __init__(self, n_robots: int, field: FieldSpec | None = None, params: PhysicsParams | None = None):
+    def __init__(self, n_robots: int, field: FieldSpec | None = None, params: PhysicsParams | None = None,
+                 max_speeds=None):
         self.field = field or FieldSpec()
         self.params = params or PhysicsParams()
         self.n_robots = n_robots
+        speeds = (self.params.max_speed,) * n_robots if max_speeds is None else tuple(map(float, max_speeds))
+        if len(speeds) != n_robots or not all(v > 0.0 for v in speeds):
+            raise ValueError(f"max_speeds must be {n_robots} speeds > 0, got {max_speeds!r}")
+        self.max_speeds = speeds  # plain floats: the behaviours read them every frame
+        self._speed_array = np.array(speeds)
+        p, dt = self.params, self.params.frame_dt
+        # What `kernels.body_velocities` reads (see there).
+        self._limits = np.zeros(limits_size(n_robots))
+        self._limits[:LIMIT_SPEEDS] = (p.max_accel * dt, (p.max_accel * dt) ** 2, p.max_turn, p.max_turn_accel * dt,
+                                       p.ball_rolling_decel * dt)
+        self._limits[LIMIT_SPEEDS:] = [x for v in speeds for x in (v, v ** 2)]
         n = n_robots + 1  # bodies: robots 0..n-1, then the ball
         # State mirrors of the pymunk bodies, refreshed after every frame.
         # `s`: per body [angle, x, y, vx, vy, w] as plain floats (pymunk.batch's layout), refreshed
@@ -194,8 +208,6 @@ class World:
         dt = p.frame_dt
         self._substep = dt / p.substeps
         self._hold_reach = p.robot_radius + p.ball_radius + 0.01
-        self._limits = np.array([p.max_speed, p.max_speed ** 2, p.max_accel * dt, (p.max_accel * dt) ** 2,
-                                 p.max_turn, p.max_turn_accel * dt, p.ball_rolling_decel * dt])
         # The first read goes through pymunk.batch, which sizes the buffer; later reads refill the
         # same memory in place (same bodies), so one view of it serves the whole episode.
         buf = self._state_buf

@@ -352,6 +352,24 @@ def test_compiled_hypot_is_cpythons_bit_for_bit():
         assert py_hypot(x, y) == math.hypot(x, y)
 
 
+def test_compiled_open_goal_gap_equals_the_python_one_bit_for_bit():
+    from envs.field import FieldSpec
+    from envs.formation import open_goal_gap
+    from envs.kernels_offense import open_goal_gap as compiled
+    rng = np.random.default_rng(2)
+    f = FieldSpec()
+    state = np.zeros(6 * 10)
+    for _ in range(2000):
+        xy = np.column_stack((rng.uniform(-9.5, 9.5, 9), rng.uniform(-6.5, 6.5, 9)))
+        if rng.random() < 0.2:  # robots right on a shot line, and one at a post
+            xy[1] = xy[0] + rng.uniform(0.0, 1.0) * (np.array([9.0, rng.uniform(-0.75, 0.75)]) - xy[0])
+            xy[2] = (9.0, 0.75)
+        state[1:54:6], state[2:54:6] = xy[:, 0], xy[:, 1]
+        i = int(rng.integers(5))
+        others = [tuple(xy[j]) for j in range(9) if j != i]
+        assert compiled(state, i, f.half_length, f.goal_width / 2.0) == open_goal_gap(f, *xy[i], others)
+
+
 def test_compiled_observations_equal_the_python_ones_bit_for_bit():
     env = offense5on4_v0.parallel_env()
     rng = np.random.default_rng(3)

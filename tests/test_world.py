@@ -48,6 +48,19 @@ def test_robots_respect_speed_turn_and_acceleration_limits():
         prev = w.vel[:3].copy()
 
 
+def test_each_robot_keeps_its_own_top_speed():
+    w = World(3, max_speeds=(1.0, 2.0, 3.0))
+    w.reset(np.array([[-6.0, -4.0, 0.0], [-6.0, 0.0, 0.0], [-6.0, 4.0, 0.0]]), (6.0, 5.0))
+    top = np.zeros(3)
+    for _ in range(90):  # full speed ahead for 3 s, in parallel lanes
+        w.step([[10.0, 0.0, 0.0]] * 3, [BALL_FREE] * 3)
+        top = np.maximum(top, np.hypot(w.vel[:3, 0], w.vel[:3, 1]))
+    np.testing.assert_allclose(top, [1.0, 2.0, 3.0], rtol=0.02)
+    for bad in ((1.0, 2.0), (1.0, 0.0, 2.0)):
+        with pytest.raises(ValueError, match="max_speeds"):
+            World(3, max_speeds=bad)
+
+
 def test_commands_are_in_the_robot_frame():
     w = World(1)
     w.reset(np.array([[0.0, 0.0, math.pi / 2]]), (5.0, 5.0))  # facing +y
