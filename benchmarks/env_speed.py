@@ -16,7 +16,12 @@ rebuilt in a fresh World and stepped 50 times in a tight loop, cost the same (~2
 Frame times come from the untimed pass. Target for 5-on-4 (issue 2): >= 1000 simulated s per wall s
 and a full frame <= 20x the bare step (in play).
 
-    python benchmarks/env_speed.py [--decisions 3000] [--games pass3on1 offense5on4]
+Versions side by side: for every game family run in more than one version (by default all of them:
+v0 and v1, v1 at its defaults, which are v0's values), the last lines give each later version's
+frames/s over v0's. With `--repeats K` each game runs K times, interleaved, and its fastest run counts
+(the others' noise on a shared machine is one-sided).
+
+    python benchmarks/env_speed.py [--decisions 3000] [--games pass3on1_v0 pass3on1_v1 ...] [--repeats 3]
 """
 
 from __future__ import annotations
@@ -127,25 +132,45 @@ def measure(name: str, decisions: int, seed: int = 0) -> dict:
     }
 
 
+def version_ratios(results: dict[str, dict]) -> list[tuple[str, str, float]]:
+    """(a later version, v0, its frames/s over v0's) for every family measured in v0 and a later version."""
+    out = []
+    for name, r in results.items():
+        v0 = envs.GAMES[f"{envs.family(name)}_v0"]
+        base = next((n for n in results if envs.GAMES[n] == v0), None)
+        if base is not None and envs.GAMES[name] != v0:
+            out.append((name, base, r["frames_per_s"] / results[base]["frames_per_s"]))
+    return out
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--decisions", type=int, default=3000)
-    ap.add_argument("--games", nargs="*", default=sorted(envs.GAMES))
+    ap.add_argument("--games", nargs="*", default=list(envs.VERSIONED), choices=sorted(envs.GAMES),
+                    metavar="GAME", help=f"registered game names ({', '.join(sorted(envs.GAMES))})")
+    ap.add_argument("--repeats", type=int, default=1, help="runs per game, interleaved; the fastest counts")
     args = ap.parse_args(argv)
-    print(f"{'game':<12} {'frames/s':>9} {'decisions/s':>11} {'sim s/wall s':>12} {'frame us':>9} "
+    print(f"{'game':<15} {'frames/s':>9} {'decisions/s':>11} {'sim s/wall s':>12} {'frame us':>9} "
           f"{'bare step us':>12} {'frame/step':>10} {'frame/physics':>13} {'step after run us':>17}")
-    for name in args.games:
-        try:
-            importlib.import_module(envs.GAMES[name])
-        except ImportError as e:
-            print(f"{name:<12} not available: {e}")
-            continue
-        r = measure(name, args.decisions)
-        print(f"{r['game']:<12} {r['frames_per_s']:9.0f} {r['decisions_per_s']:11.0f} {r['sim_s_per_wall_s']:12.0f} "
+    results: dict[str, dict] = {}
+    for _ in range(max(1, args.repeats)):
+        for name in args.games:
+            try:
+                importlib.import_module(envs.GAMES[name])
+            except ImportError as e:
+                print(f"{name:<15} not available: {e}")
+                continue
+            r = measure(name, args.decisions)
+            if name not in results or r["frames_per_s"] > results[name]["frames_per_s"]:
+                results[name] = r
+    for r in results.values():
+        print(f"{r['game']:<15} {r['frames_per_s']:9.0f} {r['decisions_per_s']:11.0f} {r['sim_s_per_wall_s']:12.0f} "
               f"{r['frame_us']:9.1f} {r['bare_step_us']:12.2f} {r['frame_over_bare_step']:10.1f} "
               f"{r['frame_over_frame_physics']:13.1f} {r['bare_step_after_run_us']:17.2f}")
     print("bare step: the env's own physics steps timed in a repeat of the run (same scenes); "
           "frame/physics: a frame over its substeps' bare steps")
+    for later, v0, ratio in version_ratios(results):
+        print(f"{later} / {v0} frames/s: {ratio:.3f}")
 
 
 if __name__ == "__main__":

@@ -210,7 +210,7 @@ class Offense5on4Options:
                 raise ValueError(f"option {name!r} must be > 0")
         for name in ("pass_and_go_time", "shoot_distance", "dribble_stop_distance", "penalty_ban_time",
                      "mark_gap", "start_gap", "min_separation", "pass_lead", "shot_noise", "shot_range"):
-            if getattr(self, name) < 0:
+            if getattr(self, name) is not None and getattr(self, name) < 0:  # v1's shot_range may be None
                 raise ValueError(f"option {name!r} must be >= 0")
         if self.script_period < 1:
             raise ValueError("option 'script_period' must be >= 1")

@@ -31,6 +31,9 @@ def test_bench_lists_and_runs_benchmarks(capsys):
     main(["bench", "env_speed", "--decisions", "30", "--games", "pass3on1"])
     out = capsys.readouterr().out
     assert "frames/s" in out and "pass3on1" in out
+    main(["bench", "env_speed", "--decisions", "30", "--games", "pass3on1", "pass3on1_v1"])
+    ratio = re.search(r"^pass3on1_v1 / pass3on1 frames/s: ([0-9.]+)$", capsys.readouterr().out, re.M)
+    assert ratio and float(ratio.group(1)) > 0
 
 
 def test_unknown_benchmark_exits_2_naming_it(capsys):

@@ -6,11 +6,11 @@ import importlib
 
 import numpy as np
 import pytest
-from pettingzoo.test import parallel_api_test
+from pettingzoo.test import parallel_api_test, parallel_seed_test
 
 import envs
 
-GAME_NAMES = sorted(envs.GAMES)
+GAME_NAMES = list(envs.VERSIONED)  # every version of every game (the bare names are aliases of v0)
 
 
 def _module(name):
@@ -36,15 +36,45 @@ def rollout(env, seed: int, steps: int):
 
 
 def test_every_registered_game_has_an_entry_point():
-    assert set(GAME_NAMES) == {"pass3on1", "offense5on4"}
-    for name in GAME_NAMES:
+    assert set(GAME_NAMES) == {"pass3on1_v0", "pass3on1_v1", "offense5on4_v0", "offense5on4_v1"}
+    assert set(envs.GAMES) == set(GAME_NAMES) | {"pass3on1", "offense5on4"}
+    for name in envs.GAMES:
         assert callable(_module(name).parallel_env)
         assert _module(name).__doc__ and "Observation" in _module(name).__doc__
+
+
+def test_bare_names_are_v0_and_family_names_the_game():
+    for family in ("pass3on1", "offense5on4"):
+        assert envs.GAMES[family] == envs.GAMES[f"{family}_v0"] == f"envs.{family}_v0"
+        assert type(envs.make(family)) is type(envs.make(f"{family}_v0"))
+        for name in (family, f"{family}_v0", f"{family}_v1"):
+            assert envs.family(name) == family
+    assert type(envs.make("pass3on1_v1")) is not type(envs.make("pass3on1_v0"))
+    with pytest.raises(ValueError, match="pass3on1_v9"):
+        envs.family("pass3on1_v9")
+
+
+@pytest.mark.parametrize("name", sorted(envs.GAMES))
+def test_every_registered_name_is_a_game_a_config_can_name(name):
+    from trainers.config import GameConfig
+    from trainers.evaluate import opponent_labels
+    from trainers.games import make_env
+
+    env = make_env(GameConfig(name=name))
+    env.reset(seed=0)
+    stats = type("Stats", (), {"actions": {}, "info": {"side": "left"}, "passes": 0})()
+    labels = opponent_labels(name, env, stats, ["passer_0"])
+    assert labels == ({"passer_0": "block_left"} if envs.family(name) == "pass3on1" else {})
 
 
 @pytest.mark.parametrize("name", GAME_NAMES)
 def test_parallel_api(name):
     parallel_api_test(_module(name).parallel_env(), num_cycles=200)
+
+
+@pytest.mark.parametrize("name", GAME_NAMES)
+def test_pettingzoo_seed_test(name):
+    parallel_seed_test(lambda: envs.make(name))
 
 
 @pytest.mark.parametrize("name", GAME_NAMES)
@@ -99,10 +129,11 @@ def test_state_is_global_float32(name):
     assert s.shape[0] == 6 * env.world.n_robots + 4
 
 
-def test_agent_names_are_team_and_index():
-    assert envs.make("pass3on1").possible_agents == ["passer_0", "interceptor_0"]
-    assert envs.make("offense5on4").possible_agents == [f"offense_{i}" for i in range(5)] + [
-        f"defense_{j}" for j in range(4)]
+@pytest.mark.parametrize("name", GAME_NAMES)
+def test_agent_names_are_team_and_index(name):
+    want = {"pass3on1": ["passer_0", "interceptor_0"],
+            "offense5on4": [f"offense_{i}" for i in range(5)] + [f"defense_{j}" for j in range(4)]}
+    assert envs.make(name).possible_agents == want[envs.family(name)]
 
 
 def _check_numeric(full: dict, numeric: dict, codes: dict, keys: dict) -> None:

@@ -4,9 +4,13 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import math
 from pathlib import Path
 
 import pytest
+
+import envs
+from envs.options import free_options
 
 _spec = importlib.util.spec_from_file_location("golden_record", Path(__file__).parent / "golden" / "record.py")
 golden = importlib.util.module_from_spec(_spec)
@@ -38,3 +42,34 @@ def test_the_golden_file_holds_every_case():
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_v0_replays_its_golden_trajectories_bit_for_bit(name):
     assert_replays(name, golden.v0_maker(CASES[name][0]))
+
+
+# Golden cases v1 cannot play: options outside v1's physical ranges.
+NOT_V1 = {"offense5on4_replan_every_frame": "shot_noise"}  # v1 has no noiseless shots
+
+
+def v1_maker(family: str, explicit: bool):
+    """v1 at v0's values: by default, or with every calibratable option given v0's value explicitly.
+    v0's `shot_range=inf` is v1's `shot_range=None`."""
+    v1 = envs.make(f"{family}_v1").Options
+    v0 = envs.make(f"{family}_v0").Options
+    v0_values = {name: getattr(v0, name) for name in free_options(v1) if hasattr(v0, name)} if explicit else {}
+
+    def make(**options):
+        if options.get("shot_range") == math.inf:
+            options = {**options, "shot_range": None}
+        return envs.make(f"{family}_v1", **{**v0_values, **options})
+    return make
+
+
+@pytest.mark.parametrize("explicit", [False, True], ids=["defaults", "explicit_v0_values"])
+@pytest.mark.parametrize("name", sorted(set(CASES) - set(NOT_V1)))
+def test_v1_at_v0s_values_replays_v0s_golden_trajectories(name, explicit):
+    assert_replays(name, v1_maker(CASES[name][0], explicit))
+
+
+@pytest.mark.parametrize("name", sorted(NOT_V1))
+def test_v1_rejects_the_golden_cases_it_cannot_play(name):
+    family, options, _, _ = CASES[name]
+    with pytest.raises(ValueError, match=NOT_V1[name]):
+        v1_maker(family, False)(**options)

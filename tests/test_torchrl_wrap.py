@@ -12,7 +12,7 @@ from torchrl.envs.utils import check_env_specs
 
 import envs
 
-GAME_NAMES = sorted(envs.GAMES)
+GAME_NAMES = list(envs.VERSIONED)
 # Short episodes, so that a few hundred frames cross several resets.
 QUICK = {"pass3on1": {"passer_actions": "macro", "interceptor": "learning"}, "offense5on4": {}}
 
@@ -46,7 +46,7 @@ def test_wrapper_groups_agents_by_team_and_its_specs_check(name):
 
 @pytest.mark.parametrize("name", GAME_NAMES)
 def test_collector_plays_a_random_policy_through_several_episodes(name):
-    env = wrap(name, **QUICK[name])
+    env = wrap(name, **QUICK[envs.family(name)])
     collector = Collector(env, None, frames_per_batch=100, total_frames=300)
     batches = ends = 0
     for batch in collector:

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from envs import family
 from trainers.config import ConfigError, load_config
 from trainers.run_dir import OUTCOMES
 
@@ -153,7 +154,7 @@ def report_lines(result: dict[str, Any]) -> list[str]:
 # ------------------------------------------------------------------- game-specific labels
 def opponent_labels(game: str, env, stats, learners) -> dict[str, str]:
     """Per learning agent, the opponent's policy in the trial just played (see the module docstring)."""
-    if game != "pass3on1":
+    if family(game) != "pass3on1":
         return {}
     labels = {}
     if "passer_0" in learners:

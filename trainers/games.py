@@ -1,6 +1,8 @@
 """The games a config can name, and how a trainer builds one.
 
-A game ``NAME`` is the PettingZoo ``ParallelEnv`` made by ``envs.NAME_v0.parallel_env(**options)``.
+A game ``NAME`` is the PettingZoo ``ParallelEnv`` that ``envs.GAMES[NAME]`` makes: a versioned name
+(``pass3on1_v1``, ``offense5on4_v0``, ...) or a bare family name, an alias of v0. Code that branches on
+the game asks ``envs.family(NAME)`` (``pass3on1`` or ``offense5on4``).
 The env validates its own options and raises ``ValueError`` naming a bad one; :func:`check_game`
 turns that into a :class:`~trainers.config.ConfigError` so ``mas train`` can exit 2 before it makes a
 run folder.
