@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from pettingzoo.test import parallel_api_test
 
-from envs import offense5on4_v0
+from envs import offense5on4_v0, offense5on4_v1
 from envs.offense5on4 import DEF, OBS_NAMES, OFF
 from envs.render import CYAN, MAGENTA
 
@@ -370,8 +370,16 @@ def test_compiled_open_goal_gap_equals_the_python_one_bit_for_bit():
         assert compiled(state, i, f.half_length, f.goal_width / 2.0) == open_goal_gap(f, *xy[i], others)
 
 
-def test_compiled_observations_equal_the_python_ones_bit_for_bit():
-    env = offense5on4_v0.parallel_env()
+# v1 away from v0's values, on the clear-line rule: the kernels' constants and branches v0 leaves unused.
+V1_OPTIONS = {"offense_speed": 2.2, "defense_speed": 1.2, "dribble_speed_ratio": 0.7, "kick_speed": 6.5,
+              "mark_gap": 1.4, "shot_rule": "clear_line", "shot_range": None, "clear_line_gap": 0.5}
+VERSIONS = pytest.mark.parametrize("make", [offense5on4_v0.parallel_env,
+                                            lambda: offense5on4_v1.parallel_env(**V1_OPTIONS)], ids=["v0", "v1"])
+
+
+@VERSIONS
+def test_compiled_observations_equal_the_python_ones_bit_for_bit(make):
+    env = make()
     rng = np.random.default_rng(3)
     env.reset(seed=3)
     for _ in range(60):
@@ -383,11 +391,12 @@ def test_compiled_observations_equal_the_python_ones_bit_for_bit():
         env.step({a: int(rng.integers(env.action_space(a).n)) for a in env.agents})
 
 
-def test_fused_frame_kernel_equals_the_separate_kernels_bit_for_bit():
+@VERSIONS
+def test_fused_frame_kernel_equals_the_separate_kernels_bit_for_bit(make):
     """`kernels_offense.offense_frame` = passer_command, offense_commands and World.step's
     body_velocities called one by one, as the frame loop called them before they were fused."""
     from envs import kernels as kn, kernels_offense as kof
-    env = offense5on4_v0.parallel_env()
+    env = make()
     control, checked, shots = env._control, [0], [0]
 
     def checked_control():
