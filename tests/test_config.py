@@ -51,7 +51,8 @@ def test_overrides_are_parsed_as_yaml_and_may_add_defaulted_sections(tmp_path):
     ("trials=0", "trials: Input should be greater than 0"),
     ("seed=1.5", "seed: Input should be a valid integer"),
     ("logging.log_every=[1]", "logging.log_every: Input should be a valid integer"),
-    ("game.name=soccer", "game.name: Input should be 'pass3on1' or 'offense5on4'"),
+    ("game.name=soccer", "game.name: Input should be 'pass3on1_v0', 'pass3on1_v1', 'offense5on4_v0', "
+                         "'offense5on4_v1', 'pass3on1' or 'offense5on4'"),
     ("algo.name=nope", "algo.name: unknown algorithm 'nope' (registered: "),
     ("experiment=a/b", "experiment: String should match pattern"),
     ("trials.sub=1", "trials: is not a mapping"),
@@ -112,8 +113,11 @@ def test_dumped_config_loads_back_equal(tmp_path):
 
 
 def test_game_names_match_the_env_modules():
-    assert set(GAME_MODULES) == set(get_args(GameName)) == {"pass3on1", "offense5on4"}
-    assert GAME_MODULES["pass3on1"] == "envs.pass3on1_v0"
+    assert set(GAME_MODULES) == set(get_args(GameName)) == {
+        "pass3on1", "offense5on4", "pass3on1_v0", "pass3on1_v1", "offense5on4_v0", "offense5on4_v1"}
+    assert GAME_MODULES["pass3on1"] == GAME_MODULES["pass3on1_v0"] == "envs.pass3on1_v0"
+    assert GAME_MODULES["offense5on4"] == GAME_MODULES["offense5on4_v0"] == "envs.offense5on4_v0"
+    assert GAME_MODULES["pass3on1_v1"] == "envs.pass3on1_v1"
 
 
 class ToyConfig(AlgoConfig):

@@ -92,8 +92,7 @@ def trajectory(make, options: dict, seed: int, steps: int) -> dict:
 
 
 def v0_maker(family: str):
-    return lambda **options: envs.make(f"{family}_v0", **options) if f"{family}_v0" in envs.GAMES \
-        else envs.make(family, **options)
+    return lambda **options: envs.make(f"{family}_v0", **options)
 
 
 def record_all(maker=v0_maker) -> dict:
