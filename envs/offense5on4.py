@@ -98,6 +98,11 @@ Info per agent: "frames" (physics frames the step advanced), "passes" (completed
     "received", "loose", "time_cap", "goal", "interception", "out", "timeout"), "trial", "outcome" (at
     the end); offence agents also "receivers" (teammates' agent names in receiver order), defence
     agents "role" ("intercept" or "block").
+    With `info_format="numeric"` (for torchrl's `PettingZooWrapper`) the same keys carry numbers, and
+    all of them at reset and at every step: "outcome" 0 while the episode goes on, 1 success, 2
+    failure, 3 draw; "event" 0 start, 1 received, 2 loose, 3 time_cap, 4 goal, 5 interception, 6 out,
+    7 timeout; "role" 0 intercept, 1 block; "receivers" int64 (4,), the teammates' indices i of
+    offense_i; "passer" a bool; "frames", "passes", "trial" ints. The default "full" is the text above.
 Reset options: {"trial": k} sets the trial counter; {"scene": {"offense": 5 × (x, y, heading),
     "defense": 4 × (x, y, heading), "ball": (x, y), "ball_vel": (vx, vy) (optional)}} places everything
     (scripted test situations). Other reset keys are ignored (PettingZoo's API test passes arbitrary
@@ -125,13 +130,15 @@ from envs.options import parse_options
 from envs.render import CYAN, MAGENTA
 from envs.sensors import NormalCamera, OmniCamera, SensorNoise, Sensors
 from envs.soccer_env import SoccerParallelEnv
-from envs.world import BALL_FREE, BALL_HOLD, World
+from envs.world import BALL_FREE, BALL_HOLD, PhysicsParams, World
 
 N_OFF, N_DEF = 5, 4
 OFF = tuple(range(N_OFF))
 DEF = tuple(range(N_OFF, N_OFF + N_DEF))
 BALL = N_OFF + N_DEF
 DRIBBLE_SHOOT = 4
+# Why a step ended, in the numeric infos' code order.
+EVENTS = ("start", "received", "loose", "time_cap", "goal", "interception", "out", "timeout")
 OFFENCE_AGENTS = [f"offense_{i}" for i in range(N_OFF)]
 DEFENCE_AGENTS = [f"defense_{j}" for j in range(N_DEF)]
 AGENT_BODY = {**{a: i for i, a in enumerate(OFFENCE_AGENTS)}, **{a: N_OFF + j for j, a in enumerate(DEFENCE_AGENTS)}}
@@ -188,6 +195,14 @@ class Offense5on4Options:
     reward_dribble: float = 0.05
     defense_reward: Literal["negative", "zero"] = "negative"
     render_mode: Literal["rgb_array", "human"] | None = None
+    info_format: Literal["full", "numeric"] = "full"  # see "Info per agent" above
+    # The simulator's free parameters: fixed here (class attributes, not options), options with
+    # ranges in `envs.offense5on4_v1` (which also adds the "clear_line" rule and its `clear_line_gap`).
+    offense_speed = PhysicsParams.max_speed  # m/s, top translation speed of the attackers ...
+    defense_speed = PhysicsParams.max_speed  # ... and of the defenders
+    dribble_speed_ratio = bh.DRIBBLE_SPEED_RATIO  # a dribbler's speed over its top speed
+    kick_speed = PhysicsParams.kick_speed  # m/s, the ball's speed right after a kick
+    shot_rule = "range"  # a pressed dribbler within `shot_range` shoots
 
     def validate(self) -> None:
         for name in ("max_time", "decision_time", "formation_length", "formation_width", "loose_speed"):
@@ -195,7 +210,7 @@ class Offense5on4Options:
                 raise ValueError(f"option {name!r} must be > 0")
         for name in ("pass_and_go_time", "shoot_distance", "dribble_stop_distance", "penalty_ban_time",
                      "mark_gap", "start_gap", "min_separation", "pass_lead", "shot_noise", "shot_range"):
-            if getattr(self, name) < 0:
+            if getattr(self, name) is not None and getattr(self, name) < 0:  # v1's shot_range may be None
                 raise ValueError(f"option {name!r} must be >= 0")
         if self.script_period < 1:
             raise ValueError("option 'script_period' must be >= 1")
@@ -206,11 +221,14 @@ class Offense5on4Options:
 class Offense5on4Env(SoccerParallelEnv):
     possible_agents = OFFENCE_AGENTS + DEFENCE_AGENTS
     OBS_NAMES = OBS_NAMES
+    Options = Offense5on4Options  # a later version's options extend these
+    INFO_CODES = {**SoccerParallelEnv.INFO_CODES, "event": EVENTS, "role": ("intercept", "block")}
 
     def __init__(self, **options):
-        self.opt = opt = parse_options(Offense5on4Options, options)
-        super().__init__(opt.render_mode)
-        self.world = w = World(N_OFF + N_DEF)
+        self.opt = opt = parse_options(self.Options, options)
+        super().__init__(opt.render_mode, opt.info_format)
+        self.world = w = World(N_OFF + N_DEF, params=PhysicsParams(kick_speed=opt.kick_speed),
+                               max_speeds=(opt.offense_speed,) * N_OFF + (opt.defense_speed,) * N_DEF)
         self.sensors = Sensors(NormalCamera(), OmniCamera(),
                                SensorNoise(opt.noise_image, opt.noise_bearing, opt.noise_distance))
         self._noisy = self.sensors.noise.enabled
@@ -239,13 +257,17 @@ class Offense5on4Env(SoccerParallelEnv):
         self._limits = self._floats[kof.FLOAT_LIMITS:kof.FLOAT_AIM]  # `World`'s, copied at each reset
         k = self._floats[kof.FLOAT_K:kof.FLOAT_LIMITS]  # constants of `kernels_offense.offense_commands`
         k[[kof.K_VMAX, kof.K_POS_GAIN, kof.K_TURN_GAIN, kof.K_GX, kof.K_STOP, kof.K_GAP]] = (
-            w.params.max_speed, bh.POS_GAIN, bh.TURN_GAIN, f.half_length, 2.0, opt.mark_gap)
+            opt.offense_speed, bh.POS_GAIN, bh.TURN_GAIN, f.half_length, 2.0, opt.mark_gap)
         k[[kof.K_X_IN, kof.K_Y_IN, kof.K_DEPTH_PAD, kof.K_HALF_LENGTH, kof.K_PAD]] = (
             self._ban_x, self._ban_y, f.penalty_depth + pad, f.half_length, pad)
         reach = w.params.robot_radius + w.params.ball_radius
         k[[kof.K_REACH, kof.K_HOLDING, kof.K_KICK_SPEED, kof.K_PASS_LEAD, kof.K_SHOOT_DISTANCE, kof.K_SHOT_RANGE,
            kof.K_PRESS2]] = (reach, reach + 0.05, w.params.kick_speed, opt.pass_lead, opt.shoot_distance,
-                            opt.shot_range, opt.dribble_stop_distance ** 2)
+                            math.inf if opt.shot_range is None else opt.shot_range, opt.dribble_stop_distance ** 2)
+        clear_line = opt.shot_rule == "clear_line"
+        k[[kof.K_VMAX_DEF, kof.K_DRIBBLE, kof.K_SHOT_RULE, kof.K_CLEAR_GAP, kof.K_GOAL_HALF]] = (
+            opt.defense_speed, opt.dribble_speed_ratio, float(clear_line), opt.clear_line_gap if clear_line else 0.0,
+            f.goal_width / 2.0)
         self._k = k
         cam, omni = self.sensors.normal_camera, self.sensors.omni_camera
         ko = np.zeros(kof.O_N)  # constants of `kernels_offense.offense_observations`, as `sensors` computes them
@@ -260,7 +282,7 @@ class Offense5on4Env(SoccerParallelEnv):
         kp[[kof.P_SHIFT, kof.P_HL, kof.P_HW, kof.P_MX, kof.P_MY]] = (
             opt.formation_shift, hl, hw, max(0.0, f.half_length - opt.start_inset - hl),
             max(0.0, f.half_width - opt.start_inset - hw))
-        kp[[kof.P_DECEL, kof.P_VMAX, kof.P_RADIUS]] = (w.params.ball_rolling_decel, w.params.max_speed, pad)
+        kp[[kof.P_DECEL, kof.P_VMAX, kof.P_RADIUS]] = (w.params.ball_rolling_decel, opt.defense_speed, pad)
         self._kp = kp
         self._icpt_xy = self._floats[kof.FLOAT_ICPT:kof.FLOAT_N]
 

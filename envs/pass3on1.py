@@ -43,6 +43,10 @@ End: success when the ball, after the passer's kick, reaches a receiver's kick r
     enters a goal, stops after the kick, or `max_time` s pass (truncation).
 Info per agent: "frames" (physics frames the step advanced), "passes" (1 after the kick), "outcome"
     (at the end), "side" (the scripted interceptor's side this trial), "trial" (the trial counter).
+    With `info_format="numeric"` (for torchrl's `PettingZooWrapper`) the same keys carry numbers, and
+    all of them at reset and at every step: "outcome" 0 while the episode goes on, 1 success, 2
+    failure, 3 draw; "side" 0 left, 1 right; "frames", "passes", "trial" ints. The default "full" is
+    the text above.
 Reset options: {"trial": k} sets the trial counter (for the schedule); {"side": "left"|"right"}
     forces the scripted side for this trial. Other reset keys are ignored (PettingZoo's API test
     passes arbitrary ones); construction options, by contrast, are all checked.
@@ -61,7 +65,7 @@ from envs.options import parse_options
 from envs.render import CYAN, GREY, MAGENTA
 from envs.sensors import NormalCamera, OmniCamera, SensorNoise, Sensors
 from envs.soccer_env import SoccerParallelEnv
-from envs.world import BALL_FREE, BALL_HOLD, BALL_KICK, World
+from envs.world import BALL_FREE, BALL_HOLD, BALL_KICK, PhysicsParams, World
 
 PASSER, INTERCEPTOR, LEFT, RIGHT = 0, 1, 2, 3
 # Names of the observation entries, index by index (the docstring above documents them).
@@ -94,6 +98,14 @@ class Pass3on1Options:
     reward_success: float = 1.0
     reward_failure: float = -1.0
     render_mode: Literal["rgb_array", "human"] | None = None
+    info_format: Literal["full", "numeric"] = "full"  # see "Info per agent" above
+    # The simulator's free parameters: fixed here (class attributes, not options), options with
+    # ranges in `envs.pass3on1_v1`.
+    passer_speed = PhysicsParams.max_speed  # m/s, top translation speed of the passer ...
+    interceptor_speed = PhysicsParams.max_speed  # ... of the interceptor
+    receiver_speed = PhysicsParams.max_speed  # ... and of each receiver
+    kick_speed = PhysicsParams.kick_speed  # m/s, the ball's speed right after a kick
+    block_fraction = bh.BLOCK_FRACTION  # where the interceptor blocks, from the ball toward the receiver
 
     def validate(self) -> None:
         for name in ("schedule_stage", "action_repeat", "macro_frames"):
@@ -106,11 +118,14 @@ class Pass3on1Options:
 class Pass3on1Env(SoccerParallelEnv):
     possible_agents = ["passer_0", "interceptor_0"]
     OBS_NAMES = OBS_NAMES
+    Options = Pass3on1Options  # a later version's options extend these
+    INFO_CODES = {**SoccerParallelEnv.INFO_CODES, "side": ("left", "right")}
 
     def __init__(self, **options):
-        self.opt = opt = parse_options(Pass3on1Options, options)
-        super().__init__(opt.render_mode)
-        self.world = World(4)
+        self.opt = opt = parse_options(self.Options, options)
+        super().__init__(opt.render_mode, opt.info_format)
+        self.world = World(4, params=PhysicsParams(kick_speed=opt.kick_speed),
+                           max_speeds=(opt.passer_speed, opt.interceptor_speed, opt.receiver_speed, opt.receiver_speed))
         self.sensors = Sensors(NormalCamera(), OmniCamera(),
                                SensorNoise(opt.noise_image, opt.noise_bearing, opt.noise_distance))
         self._noisy = self.sensors.noise.enabled
@@ -196,7 +211,7 @@ class Pass3on1Env(SoccerParallelEnv):
             c = bh.intercept(w, INTERCEPTOR)
         else:
             target = LEFT if self._interceptor_action == 0 else RIGHT
-            c = bh.block_pass_way(w, INTERCEPTOR, *bh.xy(w, target))
+            c = bh.block_pass_way(w, INTERCEPTOR, *bh.xy(w, target), opt.block_fraction)
         cmd[INTERCEPTOR], modes[INTERCEPTOR] = c[:3], BALL_HOLD
         for r in (LEFT, RIGHT):
             c = bh.receive(w, r, *self.homes[r])

@@ -7,6 +7,7 @@ passer's pass direction (``pass_left`` / ``pass_right``, from where the kicked b
 
 from __future__ import annotations
 
+from envs import family
 from trainers.errors import ConfigError
 
 
@@ -25,7 +26,7 @@ def check_restrict(restrict: dict[str, list[int]], n_modules: dict[str, int]) ->
 # ------------------------------------------------------------------- game-specific labels
 def opponent_labels(game: str, env, stats, learners) -> dict[str, str]:
     """Per learning agent, the opponent's policy in the trial just played (see the module docstring)."""
-    if game != "pass3on1":
+    if family(game) != "pass3on1":
         return {}
     labels = {}
     if "passer_0" in learners:

@@ -24,7 +24,8 @@ class StrictModel(BaseModel):
 
 
 class GameConfig(StrictModel):
-    name: GameName = Field(description="Which game: a name of `envs.GAMES` (pass3on1 | offense5on4).")
+    name: GameName = Field(description="Which game: a name of `envs.GAMES` (`pass3on1_v0`, `pass3on1_v1`, "
+                           "`offense5on4_v0`, `offense5on4_v1`; a bare `pass3on1` or `offense5on4` is v0).")
     options: dict[str, Any] = Field(
         default_factory=dict,
         description="Keyword arguments of the game's `parallel_env(**options)`; the env rejects an unknown "
