@@ -399,6 +399,11 @@ class Play:
         M = self.agent.max_modules
         return self.ints[HEADER + 2 * M:HEADER + 3 * M].tolist()
 
+    @property
+    def selected(self) -> int:
+        """The module the agent's gate has selected now, during the episode."""
+        return int(self.ints[SELECTED]) if self.compiled else self.agent.selected
+
     def most_used(self) -> int | None:
         """The module that observed most transitions (ties: the first used), None if none."""
         k = _most_used(self.ints, self.agent.max_modules)

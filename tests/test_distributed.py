@@ -97,13 +97,13 @@ def test_master_replay_reproduces_the_worker_tables():
         start = master.export()
         out = worker.run_batch([0, 1, 2, 3, 4, 5], 0, pickle.dumps(start))
         assert [r[0] for r in out["results"]] == list(range(6))
-        assert all(len(r[2]["passer_0"]) > 0 for r in out["results"])
-        for _trial, _rec, transitions in out["results"]:
-            apply_trials(master, [transitions])
+        assert all(len(r[2]["transitions"]["passer_0"]) > 0 for r in out["results"])
+        for _trial, _rec, experience in out["results"]:
+            apply_trials(master, [experience["transitions"]])
         assert same(master.export(), worker.player.team.export())
         again = worker.run_batch([0, 1, 2, 3, 4, 5], 0, pickle.dumps(start))  # a re-run batch gives the same results
         assert [r[1]["outcome"] for r in again["results"]] == [r[1]["outcome"] for r in out["results"]]
-        assert same([r[2] for r in again["results"]], [r[2] for r in out["results"]])
+        assert same([r[2]["transitions"] for r in again["results"]], [r[2]["transitions"] for r in out["results"]])
     finally:
         worker.close()
 
@@ -119,8 +119,8 @@ def test_module_assignment_is_the_learners():
         master = TabularTeam(worker.env, config.algo.learners, config.seed)
         out = worker.run_batch([0, 1, 2, 3, 4, 5, 6, 7], 0, pickle.dumps(master.export()))
         assert {r[1]["passer_0"]["n_modules"] for r in out["results"]} == {1}
-        for _trial, _rec, transitions in out["results"]:
-            apply_trials(master, [transitions])
+        for _trial, _rec, experience in out["results"]:
+            apply_trials(master, [experience["transitions"]])
         assert master.agents["passer_0"].n_modules == 2
         assert worker.player.team.agents["passer_0"].n_modules == 1
         worker.player.load(master.export())
@@ -142,9 +142,9 @@ def test_published_master_loads_as_an_exact_private_copy():
     other = Worker(MODULAR, config.model_dump(mode="json"))
     try:
         master = TabularTeam(worker.env, config.algo.learners, config.seed)
-        for _trial, _rec, transitions in worker.run_batch([0, 1, 2], 0, pickle.dumps(master.export()))["results"]:
-            apply_trials(master, [transitions])
-        s, a, _r, s2, tau, _done = transitions["passer_0"][0]
+        for _trial, _rec, experience in worker.run_batch([0, 1, 2], 0, pickle.dumps(master.export()))["results"]:
+            apply_trials(master, [experience["transitions"]])
+        s, a, _r, s2, tau, _done = experience["transitions"]["passer_0"][0]
         master.agents["passer_0"].observe(s, a, 1.0, s2, tau)
         blob = pickle.dumps(MODULAR.publish(master), protocol=5)
         before = master.export()
@@ -160,7 +160,7 @@ def test_published_master_loads_as_an_exact_private_copy():
         assert same(master.export(), before)                   # the worker learned on its own copy
         assert not same(worker.player.team.export(), before)
         again = other.run_batch([3, 4, 5], 1, blob)
-        played = [[({k: v for k, v in rec.items() if k != "wall_s"}, {name: rows.tolist() for name, rows in exp.items()})
+        played = [[({k: v for k, v in rec.items() if k != "wall_s"}, {name: rows.tolist() for name, rows in exp["transitions"].items()})
                    for _, rec, exp in o["results"]] for o in (out, again)]
         assert played[0] == played[1]
     finally:

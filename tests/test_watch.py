@@ -43,3 +43,31 @@ def test_watch_refuses_a_missing_target(tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
         main(["watch", str(tmp_path / "nope.yaml")])
     assert exc.value.code == 2 and "nope.yaml" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("config, sets, label", [
+    ("duel1v1.yaml", [], "passer_0: LM"),
+    ("offense5on4.yaml", ["algo.pretrain.trials=40", "algo.image_every=0"], "offense_"),
+])
+def test_watch_strip_is_twelve_labelled_views_of_one_greedy_episode(tmp_path, capsys, monkeypatch, config, sets,
+                                                                     label):
+    from trainers import images
+
+    run = tmp_path / "run"
+    main(["train", str(ROOT / "configs" / config), "--set", "trials=4", "--run-dir", str(run), "--workers", "0",
+          "--set", "logging.tensorboard=false", "--set", f"algo.pretrain.cache={tmp_path / 'cache'}"
+          if "offense" in config else "seed=0", *sum((["--set", s] for s in sets), [])])
+    seen = {}
+    write = images.write_strip
+
+    def spy(views, path, title, **kw):
+        seen["labels"] = [views.labels[i] for i in images.spread(len(views.frames))]
+        write(views, path, title, **kw)
+
+    monkeypatch.setattr("trainers.watch.write_strip", spy)
+    out = tmp_path / "strip.png"
+    main(["watch", str(run), "--strip", str(out)])
+    picture = imageio.imread(out)
+    assert picture.ndim == 3 and picture.shape[1] > 600 and picture.std() > 0
+    assert len(seen["labels"]) == 12 and all(label in text for text in seen["labels"][1:])
+    assert str(out) in capsys.readouterr().out

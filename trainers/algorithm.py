@@ -29,9 +29,11 @@ the players, logs every trial, checkpoints and finally saves what was learned. T
 - ``trial_log(config)``: the per-trial logging beyond ``metrics.jsonl`` (:class:`TrialLog`), fed in
   trial order; its ``state()`` travels in checkpoints.
 - ``save(run_dir, config, learned, shared)``: ``tables.mas`` (or the algorithm's files) of a finished
-  run; ``evaluate(config, run_dir, *, trials, epsilon, restrict, seed)`` plays evaluation trials of a
-  finished run with learning off (``mas eval``, ``mas watch``) and returns ``{"trials": [record, ...],
-  ...}``, each record with at least ``outcome``.
+  run, and ``load_learned(config, run_dir) -> (learned, shared)`` reads them back;
+  ``play_evaluation(config, learned, shared, *, trials, epsilon, restrict, seed)`` plays evaluation
+  trials with learning off and returns ``{"trials": [record, ...], ...}``, each record with at least
+  ``outcome`` (``evaluate`` of a run folder: ``mas eval``, ``mas watch``; during training, of the
+  master: the ``eval/`` curves).
 
 So a run is a deterministic function of (config, batch, staleness): 0, 1 or N workers give the same run.
 """
@@ -42,6 +44,8 @@ from abc import ABC, abstractmethod
 from pathlib import Path
 from typing import Any, ClassVar, Optional
 
+import mas
+from trainers.errors import ConfigError
 from trainers.games import make_env
 from trainers.schema import AlgoConfig, ExperimentConfig, experiment_model
 
@@ -129,6 +133,34 @@ class Algorithm(ABC):
         """Write what a finished run learned (``learned``: the master's ``export()``) into ``run_dir``."""
 
     @abstractmethod
+    def load_learned(self, config: ExperimentConfig, run_dir: Optional[Path]) -> tuple[Any, Any]:
+        """``(learned, shared)`` of the finished run in ``run_dir`` (None: the config untrained, if that
+        means anything for the algorithm, else ``ConfigError``)."""
+
+    @abstractmethod
+    def play_evaluation(self, config: ExperimentConfig, learned: Any, shared: Any, *, trials: int, epsilon: float,
+                        restrict: dict[str, list[int]], seed: int, views=None) -> dict:
+        """``trials`` evaluation episodes of ``learned`` (learning off) from ``eval_episode_seed(seed, k)``;
+        with ``views`` (``views(env) -> EpisodeFrames``), each episode's labelled top views in ``"views"``."""
+
     def evaluate(self, config: ExperimentConfig, run_dir: Optional[Path], *, trials: int, epsilon: float,
-                 restrict: dict[str, list[int]], seed: int) -> dict:
-        """Evaluation trials of a finished run (``run_dir`` None: of the config untrained, if it can)."""
+                 restrict: dict[str, list[int]], seed: int, views=None) -> dict:
+        """Evaluation trials of the finished run in ``run_dir`` (``mas eval``, ``mas watch``)."""
+        learned, shared = self.load_learned(config, None if run_dir is None else Path(run_dir))
+        return self.play_evaluation(config, learned, shared, trials=trials, epsilon=epsilon, restrict=restrict,
+                                    seed=seed, views=views)
+
+
+def evaluation_env(config: ExperimentConfig, views):
+    """The env of an evaluation: drawn off-screen when its views are taken."""
+    return make_env(config.game, **({"render_mode": "rgb_array"} if views is not None else {}))
+
+
+def read_snapshot(path: Path) -> Any:
+    """A run folder's ``mas.save`` file, or a one-line ``ConfigError`` naming it (missing, corrupt)."""
+    if not path.is_file():
+        raise ConfigError(f"{path}: missing (did the training run finish?)")
+    try:
+        return mas.load(path)
+    except mas.CorruptSnapshotError as err:
+        raise ConfigError(f"{path}: {err}") from None

@@ -20,9 +20,12 @@ Handler = Callable[[argparse.Namespace], int]
 def cmd_train(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    import json
+
     from trainers import games, registry, run_dir
     from trainers.config import load_config
     from trainers.distributed import checkpoint, cli as distributed
+    from trainers.summary import closing_line
 
     if args.resume is not None:  # continue a run folder from its newest checkpoint
         config, path = distributed.resume_config(args), Path(args.resume)
@@ -43,14 +46,18 @@ def cmd_train(args: argparse.Namespace) -> int:
     with run_dir.MetricsLogger(path, tensorboard=config.logging.tensorboard,
                                log_every=config.logging.log_every) as logger:
         distributed.run(algorithm, config, run_dir.RunContext(path, logger), args)
-        print(f"mas train: {logger.summary()} -> {path}", file=sys.stderr)
+    outcomes = [json.loads(line)["outcome"] for line in (path / "metrics.jsonl").read_text().splitlines()]
+    print(f"mas train: {closing_line(config, outcomes)} -> {path}", file=sys.stderr)
     return 0
 
 
 def cmd_watch(args: argparse.Namespace) -> int:
-    from trainers.watch import watch
+    from trainers.watch import strip, watch
 
-    watch(args.target, args.out, episodes=args.episodes, seed=args.seed, every=args.every)
+    if args.strip:
+        strip(args.target, args.strip, seed=args.seed, every=args.every)
+    else:
+        watch(args.target, args.out, episodes=args.episodes, seed=args.seed, every=args.every)
     return 0
 
 
@@ -142,6 +149,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=positive_int, default=1, metavar="N")
     p.add_argument("--seed", type=int, default=0, metavar="S")
     p.add_argument("--every", type=positive_int, default=2, metavar="K", help="draw every K-th physics frame")
+    p.add_argument("--strip", metavar="FILE.png", help="instead of a GIF: twelve labelled top views of one greedy "
+                   "episode (the paper's Fig. 14)")
     p.set_defaults(handler=cmd_watch)
 
     p = sub.add_parser("bench", help="run a speed benchmark from benchmarks/ (e.g. env_speed)")

@@ -30,9 +30,12 @@ class EpisodeResult:
                 "steps": self.steps, "returns": self.returns}
 
 
-def run_episode(env, policy: Policy, seed: int, max_steps: int = 1_000_000) -> EpisodeResult:
-    """Play one episode from ``env.reset(seed=seed)`` until every agent is terminated or truncated."""
+def run_episode(env, policy: Policy, seed: int, max_steps: int = 1_000_000, views=None) -> EpisodeResult:
+    """Play one episode from ``env.reset(seed=seed)`` until every agent is terminated or truncated
+    (``views``, an ``EpisodeFrames``, takes its top views)."""
     observations, infos = env.reset(seed=seed)
+    if views is not None:
+        views.start()
     returns = {agent: 0.0 for agent in env.agents}
     frames = steps = 0
     last_info: dict[str, Any] = {}
@@ -47,6 +50,8 @@ def run_episode(env, policy: Policy, seed: int, max_steps: int = 1_000_000) -> E
         if infos:
             last_info = next(iter(infos.values()))
             frames += int(last_info.get("frames", 1))
+    if views is not None:
+        views.stop()
     if last_info.get("outcome") is None:
         raise RuntimeError(f"episode (seed {seed}) ended without infos[agent]['outcome']")
     return EpisodeResult(outcome=str(last_info["outcome"]), passes=int(last_info.get("passes", 0)),

@@ -38,6 +38,11 @@ class LoggingConfig(StrictModel):
     log_every: int = Field(1, gt=0, description="Write TensorBoard scalars every N finished trials "
                            "(metrics.jsonl always gets every trial).")
     root: str = Field("runs", description="Folder under which run folders are made (unless --run-dir).")
+    eval_every: int = Field(0, ge=0, description="Every N trials, evaluate the learned state greedily (learning "
+                            "off, epsilon 0) on eval_trials episodes: TensorBoard eval/{success,failure,draw}_rate "
+                            "and eval/passes, a curve without exploration noise; 0: never.")
+    eval_trials: int = Field(50, gt=0, description="Episodes of each periodic evaluation (the same "
+                             "evaluation episodes each time, mas eval's seeds).")
 
 
 class AlgoConfig(StrictModel):

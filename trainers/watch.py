@@ -1,8 +1,10 @@
-"""``mas watch``: episodes of a run (its learned policy, greedy) or of a config (random play) as a GIF.
+"""``mas watch``: episodes of a run (its learned policy, greedy) or of a config (random play) as a GIF,
+or one greedy episode as a strip of twelve labelled top views (``--strip FILE.png``, the paper's Fig. 14).
 
 The episodes are played by the algorithm's own ``evaluate`` (see :mod:`trainers.evaluate`), so
 whatever the run learned is what is shown; every ``every``-th physics frame is drawn off-screen
-(top view, the paper's colours) and written with imageio.
+(top view, the paper's colours) and written with imageio. In a strip each view is labelled with what
+the passer was doing: its behaviour (the 5-on-4 gate) or its selected module (the modular learners).
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from trainers import registry
 from trainers.config import load_config
 from trainers.errors import ConfigError
 from trainers.games import recording
+from trainers.images import EpisodeFrames, write_strip
 
 
 class FrameRecorder:
@@ -43,6 +46,23 @@ class FrameRecorder:
         self._count += 1
         if self._count % self.every == 0 and len(self.frames) < self.limit:
             self.frames.append(env.render())
+
+
+def strip(target: str, out: str, seed: int = 0, every: int = 2) -> Path:
+    """One greedy evaluation episode of TARGET as twelve labelled top views in a PNG."""
+    path = Path(target)
+    run_dir = path if path.is_dir() else None
+    config = load_config(path / "config.yaml" if run_dir else path)
+    algorithm = registry.get_algo(config.algo.name if run_dir else "random")
+    result = algorithm.evaluate(config, run_dir, trials=1, epsilon=0.0, restrict={}, seed=seed,
+                                views=lambda env: EpisodeFrames(env, every))
+    (views,) = result["views"]
+    dest = Path(out)
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    outcome = result["trials"][0]["outcome"]
+    write_strip(views, dest, f"{config.game.name} {config.experiment}: one greedy episode ({outcome})")
+    print(f"mas watch: 12 of {len(views.frames)} views of one episode ({outcome}) -> {dest}")
+    return dest
 
 
 def watch(target: str, out: str | None, episodes: int = 1, seed: int = 0, every: int = 2) -> Path:

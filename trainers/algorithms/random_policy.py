@@ -14,9 +14,8 @@ from __future__ import annotations
 import time
 from typing import Literal
 
-from trainers.algorithm import Algorithm, Local
+from trainers.algorithm import Algorithm, Local, evaluation_env
 from trainers.evaluation import check_restrict
-from trainers.games import make_env
 from trainers.rollout import RandomPolicy, run_episode
 from trainers.schema import AlgoConfig
 from trainers.seeding import episode_seed, eval_episode_seed
@@ -68,18 +67,24 @@ class RandomAlgorithm(Algorithm):
     def save(self, run_dir, config, learned, shared) -> None:
         pass
 
-    def evaluate(self, config, run_dir, *, trials: int, epsilon: float, restrict: dict, seed: int) -> dict:
-        """``mas eval`` of a random run (or ``mas watch`` of a config): more random episodes."""
+    def load_learned(self, config, run_dir) -> tuple[dict, None]:
+        return {}, None   # a run folder or a bare config: nothing learned either way
+
+    def play_evaluation(self, config, learned, shared, *, trials: int, epsilon: float, restrict: dict,
+                        seed: int, views=None) -> dict:
+        """More random episodes (``mas eval`` of a random run, ``mas watch`` of a config)."""
         check_restrict(restrict, {})
-        env = make_env(config.game)
+        env = evaluation_env(config, views)
         try:
-            out = []
+            out, shots = [], []
             for k in range(trials):
-                result = run_episode(env, RandomPolicy(env, seed, config.trials + k), seed=eval_episode_seed(seed, k))
+                shots.append(views(env) if views is not None else None)
+                result = run_episode(env, RandomPolicy(env, seed, config.trials + k), seed=eval_episode_seed(seed, k),
+                                     views=shots[-1])
                 out.append({"trial": k, **result.record()})
         finally:
             env.close()
-        return {"trials": out}
+        return {"trials": out, "views": shots}
 
 
 ALGORITHMS = [RandomAlgorithm()]

@@ -35,6 +35,7 @@ from trainers.distributed.options import Options
 from trainers.distributed.probe import Probe
 from trainers.distributed.workers import Worker
 from trainers.errors import ConfigError
+from trainers.run_dir import OUTCOMES
 from trainers.schema import dump_config
 
 
@@ -190,6 +191,10 @@ class Run:
                                     eps=f"{(results[-1][0] + 1 - self.start) / max(time.perf_counter() - t0, 1e-9):.1f}",
                                     refresh=False)
                     first, last = results[0][0], results[-1][0]
+                    every = config.logging.eval_every
+                    if every and (last + 1) // every > first // every:
+                        with probe.span("eval"):
+                            self._evaluate(master, shared, last)
                     if _due(self.every, first, last + 1, config.trials):
                         with probe.span("checkpoint"):
                             self._checkpoint(last + 1, master, in_place, "in-process" if workers == 0 else "ray")
@@ -218,6 +223,15 @@ class Run:
             logger.scalar("perf/staleness", seen - (self.start + first_version), last)
             logger.scalar("perf/workers", backend.alive(), last)
             logger.scalar("perf/restarts", backend.restarts, last)
+
+    def _evaluate(self, master, shared, step: int) -> None:
+        """A greedy evaluation of the master now (learning off): the ``eval/`` scalars at ``step``."""
+        config, logger = self.config, self.logger
+        out = self.algorithm.play_evaluation(config, master.export(), shared, trials=config.logging.eval_trials,
+                                             epsilon=0.0, restrict={}, seed=config.seed)["trials"]
+        for outcome in OUTCOMES:
+            logger.scalar(f"eval/{outcome}_rate", sum(r["outcome"] == outcome for r in out) / len(out), step)
+        logger.scalar("eval/passes", sum(r["passes"] for r in out) / len(out), step)
 
     def _checkpoint(self, trials: int, master, in_place: bool, mode: str) -> Path:
         """A checkpoint of the master at ``trials`` merged trials. A snapshot restores the tables exactly

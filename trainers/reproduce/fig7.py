@@ -34,10 +34,12 @@ assignment rule should wait for the regime change).
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import numpy as np
 
+from trainers.errors import ConfigError
 from trainers.reproduce.common import CONFIGS, ROOT, rate_curve, records, resolve, run_parallel, train_one, write_json
 
 NAMES = ("multi_schedule", "mono_schedule", "multi_noschedule", "mono_noschedule")
@@ -108,7 +110,30 @@ def _mean_selection(per_seed: list) -> dict | None:
             "per_seed": per_seed}
 
 
+MIN_STAGE = 10   # trials per stage below which a stage's rates say nothing
+
+
+def fit_stages(overrides: list[str]) -> list[str]:
+    """``overrides`` with the schedule's stages fitted to the trials: a run shorter than its three stages
+    (``--set trials=60``) gets stages of a third of it, announced; a run too short for that, or whose given
+    ``schedule_stage`` leaves a stage empty, is refused with one line."""
+    first = resolve(config_path(NAMES[0]), overrides, 0)
+    stage = int(first.game.options.get("schedule_stage", 250))
+    if first.trials >= 3 * stage:
+        return overrides
+    if any(o.startswith("game.options.schedule_stage=") for o in overrides):
+        raise ConfigError(f"fig7: trials={first.trials} leaves stage 3 of schedule_stage={stage} empty; give "
+                          f"trials >= {3 * stage} or a schedule_stage <= {first.trials // 3}")
+    if first.trials < 3 * MIN_STAGE:
+        raise ConfigError(f"fig7: trials={first.trials} is too short for the schedule's three stages; give "
+                          f"trials >= {3 * MIN_STAGE}")
+    print(f"mas reproduce fig7: {first.trials} trials, so the schedule's stages are {first.trials // 3} trials "
+          f"each instead of {stage} (game.options.schedule_stage)", file=sys.stderr)
+    return [*overrides, f"game.options.schedule_stage={first.trials // 3}"]
+
+
 def run(out: Path, *, seeds: int, workers: int | None, overrides: list[str]) -> dict:
+    overrides = fit_stages(overrides)
     out.mkdir(parents=True, exist_ok=True)
     jobs = [(str(config_path(n)), overrides, seed, str(out / "runs" / f"{n}__seed{seed}"))
             for n in NAMES for seed in range(seeds)]

@@ -28,13 +28,14 @@ from typing import Optional
 import numpy as np
 
 import mas
-from trainers.algorithm import Algorithm, Local, TrialLog
+from trainers.algorithm import Algorithm, Local, TrialLog, evaluation_env, read_snapshot
 from trainers.algorithms.gate.behaviours import ACTIONS, load_or_pretrain, pretrain_key
 from trainers.algorithms.gate.learner import LearnerFactory
-from trainers.algorithms.gate.team import episode_image, make_team, play
+from trainers.algorithms.gate.team import make_team, play
 from trainers.errors import ConfigError
 from trainers.evaluation import check_restrict
 from trainers.games import make_env
+from trainers.images import EpisodeFrames, log_episode_image
 from trainers.seeding import episode_seed, eval_episode_seed
 
 TABLES = "tables.mas"
@@ -62,12 +63,12 @@ class GatePlayer(Local):
         algo = self.config.algo
         start = time.perf_counter()
         rng = np.random.default_rng((self.config.seed, trial, GATE_STREAM))
-        shots = [] if self.images and trial % algo.image_every == 0 else None
+        frames = EpisodeFrames(env) if self.images and trial % algo.image_every == 0 else None
         decisions: list = []
         rec = play(env, self.team, episode_seed(self.config.seed, trial), rng, algo.epsilon, learn=self.learn,
-                   frames_out=shots, decisions_out=decisions, trial=trial)
+                   frames=frames, decisions_out=decisions, trial=trial)
         rec = {"trial": trial, **rec, "epsilon": algo.epsilon, "wall_s": time.perf_counter() - start}
-        return trial, rec, {"decisions": decisions, "image": episode_image(shots) if shots else None}
+        return trial, rec, {"decisions": decisions, "image": frames.image() if frames else None}
 
     def export(self) -> dict:
         return self.team.learner.export()
@@ -98,8 +99,7 @@ class GateTrialLog(TrialLog):
 
     def log(self, logger, trial: int, record: dict, experience) -> None:
         self._push(record["outcome"], [record["actions"][n] for n in ACTIONS])
-        if experience is not None and experience.get("image") is not None:
-            logger.image("train/episode", experience["image"], trial)
+        log_episode_image(logger, trial, experience)
         if not logger.scalars_due:   # TensorBoard off, or not a log_every trial
             return
         for o in ("success", "failure", "draw"):
@@ -169,41 +169,45 @@ class GateAlgorithm(Algorithm):
     def save(self, run_dir, config, learned: dict, shared: dict) -> None:
         mas.save({"kind": "GateRun", "gate": learned, "modules_key": shared.get("key")}, Path(run_dir) / TABLES)
 
-    def evaluate(self, config, run_dir, *, trials: int, epsilon: float, restrict: dict, seed: int) -> dict:
-        """``mas eval``: the run's team learner and modules, no learning, ``epsilon``-greedy."""
-        check_restrict(restrict, {})
+    def load_learned(self, config, run_dir) -> tuple[dict, dict]:
         if run_dir is None:
             raise ConfigError(f"{config.algo.name}: needs a run folder to evaluate (its modules and gate)")
-        run_dir = Path(run_dir)
-        tables, snap = load_file(run_dir / TABLES), load_file(run_dir / MODULES)
-        env = make_env(config.game)
+        return read_snapshot(run_dir / TABLES)["gate"], read_snapshot(run_dir / MODULES)
+
+    def play_evaluation(self, config, learned: dict, shared: dict, *, trials: int, epsilon: float,
+                        restrict: dict, seed: int, views=None) -> dict:
+        """The team learner ``learned`` over the modules ``shared``, no learning, ``epsilon``-greedy."""
+        check_restrict(restrict, {})
+        env = evaluation_env(config, views)
         try:
             try:
-                team = make_team(config.algo, env, snap, self.factory)
+                team = make_team(config.algo, env, shared, self.factory)
             except ValueError as err:   # modules of an older feature version
-                raise ConfigError(f"{run_dir / MODULES}: {err}") from None
+                raise ConfigError(f"{MODULES}: {err}") from None
             try:
-                team.learner.load(tables["gate"])
+                team.learner.load(learned)
             except (ValueError, KeyError) as err:   # another learner's or another shape's file
-                raise ConfigError(f"{run_dir / TABLES}: not this run's gate ({err})") from None
-            out = []
+                raise ConfigError(f"{TABLES}: not this run's gate ({err})") from None
+            out, shots = [], []
             for k in range(trials):
                 rng = np.random.default_rng((seed, k, GATE_STREAM, 1))
-                rec = play(env, team, eval_episode_seed(seed, k), rng, epsilon, learn=False)
+                frames = views(env) if views is not None else None
+                rec = play(env, team, eval_episode_seed(seed, k), rng, epsilon, learn=False, frames=frames)
                 out.append({"trial": k, **rec})
+                shots.append(frames)
         finally:
             env.close()
-        return {"trials": out}
+        return {"trials": out, "views": shots}
 
-
-def load_file(path: Path) -> dict:
-    """A run folder's snapshot file, or a one-line ``ConfigError`` naming it (missing, corrupt)."""
-    if not path.is_file():
-        raise ConfigError(f"{path}: missing (did the training run finish?)")
-    try:
-        return mas.load(path)
-    except mas.CorruptSnapshotError as err:
-        raise ConfigError(f"{path}: {err}") from None
+    def evaluate(self, config, run_dir, **kwargs) -> dict:
+        try:
+            return super().evaluate(config, run_dir, **kwargs)
+        except ConfigError as err:   # a file play_evaluation refused: name it in the run folder
+            text = str(err)
+            for name in (TABLES, MODULES):
+                if text.startswith(f"{name}:") and run_dir is not None:
+                    raise ConfigError(f"{Path(run_dir) / name}{text[len(name):]}") from None
+            raise
 
 
 def gate_algorithm(name: str, config: type, factory: LearnerFactory, *,

@@ -8,15 +8,12 @@ episode's decisions (and circulates them among the teammates).
 
 from __future__ import annotations
 
-import math
-
-import numpy as np
-
 from mas.estimation import ObsLayout
 from mas.gate import Binarizer
 from trainers.algorithms.gate.behaviours import ACTIONS, Behaviours
 from trainers.algorithms.gate.config import GateConfig
 from trainers.algorithms.gate.learner import Decision, Features, GateLearner, GateSpec, LearnerFactory
+from trainers.images import EpisodeFrames
 
 
 class GateTeam:
@@ -44,56 +41,35 @@ def make_team(algo: GateConfig, env, snapshot: dict, factory: LearnerFactory) ->
     return GateTeam(algo, Behaviours(snapshot, ObsLayout(env.observation_names(agents[0]))), agents, factory)
 
 
-def play(env, team: GateTeam, seed: int, rng, epsilon: float, learn: bool, frames_out: list | None = None,
+def play(env, team: GateTeam, seed: int, rng, epsilon: float, learn: bool, frames: EpisodeFrames | None = None,
          decisions_out: list | None = None, trial: int | None = None) -> dict:
     """One episode; returns its record (without ``trial``). ``decisions_out`` (if given) is extended with
-    the episode's :class:`~.learner.Decision` s, what ``GateLearner.learn_episode`` takes. ``trial`` sets
-    the env's trial counter (its ``infos`` and the image caption; the play is the same)."""
+    the episode's :class:`~.learner.Decision` s, what ``GateLearner.learn_episode`` takes; ``frames`` (if
+    given) takes its top views. ``trial`` sets the env's trial counter (its ``infos`` and the image
+    caption; the play is the same)."""
     dt = env.world.params.frame_dt
     obs, infos = env.reset(seed=seed, options=None if trial is None else {"trial": trial})
-    if frames_out is not None:  # a top view every 10 physics frames (World.on_frame; the world is new after reset)
-        frames_out.append(env.render())
-        tick = [0]
-
-        def hook():
-            tick[0] += 1
-            if tick[0] % 10 == 0:
-                frames_out.append(env.render())
-
-        env.world.on_frame = hook
+    if frames is not None:
+        frames.start()
     learner = team.learner
-    decisions, counts, frames = [], [0] * len(ACTIONS), 0
+    decisions, counts, n_frames = [], [0] * len(ACTIONS), 0
     info = {}
     while env.agents:
         p = next(a for a in env.agents if infos[a]["passer"])
         features = team.features(obs[p])
         a = learner.act(p, features, epsilon, rng)
+        if frames is not None:
+            frames.label(f"{p}: {ACTIONS[a]}")
         obs, rewards, _, _, infos = env.step({ag: (a if ag == p else 0) for ag in env.agents})
         info = infos[p]
         counts[a] += 1
-        frames += info["frames"]
+        n_frames += info["frames"]
         decisions.append(Decision(p, features, a, float(rewards[p]), info["frames"] * dt, "outcome" in info))
-    if frames_out is not None:
-        frames_out.append(env.render())
-        env.world.on_frame = None
+    if frames is not None:
+        frames.stop()
     if decisions_out is not None:
         decisions_out.extend(decisions)
     if learn:
         learner.learn_episode(decisions)
-    return {"outcome": info["outcome"], "passes": int(info["passes"]), "frames": frames, "steps": len(decisions),
+    return {"outcome": info["outcome"], "passes": int(info["passes"]), "frames": n_frames, "steps": len(decisions),
             "actions": dict(zip(ACTIONS, counts))}
-
-
-def episode_image(frames: list, max_frames: int = 12, columns: int = 4, scale: int = 2) -> np.ndarray:
-    """Up to ``max_frames`` frames spread over the episode, down-scaled and tiled (H×W×3 uint8)."""
-    if len(frames) > max_frames:
-        idx = np.linspace(0, len(frames) - 1, max_frames).round().astype(int)
-        frames = [frames[i] for i in idx]
-    tiles = [np.asarray(f)[::scale, ::scale] for f in frames]
-    h, w = tiles[0].shape[:2]
-    rows = math.ceil(len(tiles) / columns)
-    grid = np.full((rows * h, columns * w, 3), 255, dtype=np.uint8)
-    for k, t in enumerate(tiles):
-        r, c = divmod(k, columns)
-        grid[r * h:(r + 1) * h, c * w:(c + 1) * w] = t[..., :3]
-    return grid

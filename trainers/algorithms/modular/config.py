@@ -106,3 +106,5 @@ class ModularAlgoConfig(AlgoConfig):
     name: Literal["modular"] = "modular"
     learners: dict[str, LearnerConfig] = Field(description="Agent name -> its learner; unlisted agents "
                                                "play action 0 (their script).")
+    image_every: int = Field(0, ge=0, description="A top-view image of the episode every N trials "
+                             "(TensorBoard train/episode, 12 views as the paper's Fig. 14); 0: none.")

@@ -3,9 +3,10 @@
 In process (``--workers 0``, :class:`ModularLocal`): one team plays every trial from one continuing
 action stream and learns as it plays, the single-process run of the paper's learners.
 
-On Ray, a *trial result* is ``(trial, record, transitions)``: the metrics record of the trial and, per
-learning agent, the semi-Markov transitions ``(s, a, r, s2, tau, done)`` its ``ModularAgent`` observed
-during the episode, in order (:class:`RecordingTeam`, from ``mas.play.Play``'s log). :func:`apply_trials`
+On Ray, a *trial result* is ``(trial, record, {"transitions": ..., "image": ...})``: the metrics record
+of the trial and, per learning agent, the semi-Markov transitions ``(s, a, r, s2, tau, done)`` its
+``ModularAgent`` observed during the episode, in order (:class:`RecordingTeam`, from ``mas.play.Play``'s
+log), and its top views every ``algo.image_every`` trials. :func:`apply_trials`
 feeds a batch of them to the master team exactly as ``TabularTeam.play_episode`` feeds a live agent
 (``new_episode`` -> ``observe`` each transition -> ``replan(episode_backups)``, per trial). A
 ``ModularAgent``'s state depends only on that call sequence (``act`` reads the tables, never writes
@@ -27,12 +28,13 @@ from tqdm import tqdm
 
 import mas
 from mas._pickling import reusing
-from trainers.algorithm import Algorithm, Local
+from trainers.algorithm import Algorithm, Local, TrialLog, evaluation_env, read_snapshot
 from trainers.algorithms.modular.config import ModularAlgoConfig
 from trainers.algorithms.modular.team import TabularTeam
 from trainers.errors import ConfigError
 from trainers.evaluation import check_restrict, opponent_labels
 from trainers.games import make_env
+from trainers.images import EpisodeFrames, log_episode_image
 from trainers.seeding import EVAL_STREAM, episode_seed, eval_episode_seed
 
 TABLES = "tables.mas"
@@ -53,6 +55,15 @@ def record(trial: int, stats, side_key: str = "side") -> dict:
     for name, fields in stats.agents.items():
         rec[name] = fields
     return rec
+
+
+def wants_images(config) -> bool:
+    """Whether trials are rendered for ``train/episode`` (every ``image_every`` trials, TensorBoard on)."""
+    return config.algo.image_every > 0 and config.logging.tensorboard
+
+
+def views(config, env, trial: int) -> EpisodeFrames | None:
+    return EpisodeFrames(env) if wants_images(config) and trial % config.algo.image_every == 0 else None
 
 
 class RecordingTeam:
@@ -83,9 +94,11 @@ class RecordingTeam:
         """Play trial ``trial`` on its own action stream, learning locally; returns its result."""
         self.team.use_rng(trial_rng(self.config.seed, trial))
         start = time.perf_counter()
-        stats = self.team.play_episode(env, episode_seed(self.config.seed, trial), options={"trial": trial})
+        shots = views(self.config, env, trial)
+        stats = self.team.play_episode(env, episode_seed(self.config.seed, trial), options={"trial": trial},
+                                       views=shots)
         rec = {**record(trial, stats), "wall_s": time.perf_counter() - start}
-        return trial, rec, self.team.last_transitions
+        return trial, rec, {"transitions": self.team.last_transitions, "image": shots.image() if shots else None}
 
 
 def apply_trials(team: TabularTeam, trials: list[dict[str, np.ndarray]]) -> None:
@@ -108,9 +121,12 @@ class ModularLocal(Local):
 
     def play(self, env, trial: int) -> tuple:
         start = time.perf_counter()
-        stats = self.team.play_episode(env, episode_seed(self.config.seed, trial), options={"trial": trial})
+        shots = views(self.config, env, trial)
+        stats = self.team.play_episode(env, episode_seed(self.config.seed, trial), options={"trial": trial},
+                                       views=shots)
         self.env_s, self.learner_s = self.env_s + stats.env_s, self.learner_s + stats.learner_s
-        return trial, {**record(trial, stats), "wall_s": time.perf_counter() - start}, None
+        rec = {**record(trial, stats), "wall_s": time.perf_counter() - start}
+        return trial, rec, {"image": shots.image()} if shots else None
 
     def export(self) -> dict:
         return self.team.export()
@@ -126,6 +142,13 @@ class ModularLocal(Local):
 
     def finish(self, logger, trials: int) -> None:
         logger.scalar("perf/learner_fraction", self.learner_s / max(self.env_s, 1e-9), trials)
+
+
+class ImageLog(TrialLog):
+    """``train/episode``: the top views of every ``image_every``-th trial."""
+
+    def log(self, logger, trial: int, record: dict, experience) -> None:
+        log_episode_image(logger, trial, experience)
 
 
 class ModularAlgorithm(Algorithm):
@@ -146,11 +169,14 @@ class ModularAlgorithm(Algorithm):
     def master(self, config, env, shared) -> TabularTeam:
         return TabularTeam(env, config.algo.learners, config.seed)
 
+    def make_env(self, config, *, playing: bool):
+        return make_env(config.game, **({"render_mode": "rgb_array"} if playing and wants_images(config) else {}))
+
     def apply(self, master: TabularTeam, experience) -> None:
-        apply_trials(master, [experience])
+        apply_trials(master, [experience["transitions"]])
 
     def apply_batch(self, master: TabularTeam, experiences: list) -> None:
-        apply_trials(master, experiences)
+        apply_trials(master, [experience["transitions"] for experience in experiences])
 
     def publish(self, master: TabularTeam) -> dict:
         """The master's ``ModularAgent`` objects themselves, pickled by the runner (in-band, so a
@@ -164,35 +190,35 @@ class ModularAlgorithm(Algorithm):
     def local(self, config, env, shared) -> ModularLocal:
         return ModularLocal(config, env)
 
+    def trial_log(self, config) -> TrialLog:
+        return ImageLog()
+
     def save(self, run_dir, config, learned: dict, shared) -> None:
         mas.save({"learners": learned, "trials": config.trials}, Path(run_dir) / TABLES)
 
-    def evaluate(self, config, run_dir, *, trials: int, epsilon: float, restrict: dict[str, list[int]],
-                 seed: int) -> dict:
-        """Evaluation trials of a finished run: tables frozen, gate running, modules restricted."""
+    def load_learned(self, config, run_dir) -> tuple[dict, None]:
         if run_dir is None:
             raise ConfigError("modular: needs a run folder to evaluate (its tables.mas)")
-        path = Path(run_dir) / TABLES
-        if not path.is_file():
-            raise ConfigError(f"{run_dir}: no {TABLES} (did the training run finish?)")
-        try:
-            snapshot = mas.load(path)
-        except mas.CorruptSnapshotError as err:
-            raise ConfigError(f"{path}: {err}") from None
-        env = make_env(config.game)
+        return read_snapshot(run_dir / TABLES)["learners"], None
+
+    def play_evaluation(self, config, learned: dict, shared, *, trials: int, epsilon: float,
+                        restrict: dict[str, list[int]], seed: int, views=None) -> dict:
+        """Evaluation trials of ``learned``: tables frozen, gate running, modules restricted."""
+        env = evaluation_env(config, views)
         try:
             team = TabularTeam(env, config.algo.learners, seed)
-            team.load(snapshot["learners"])
+            team.load(learned)
             check_restrict(restrict, {name: agent.n_modules for name, agent in team.agents.items()})
             for name, ids in restrict.items():
                 team.agents[name].restrict(ids)
             team.set_learning(False)
             team.rng = np.random.default_rng(np.random.SeedSequence((seed, EVAL_STREAM)))
             eps = {name: epsilon for name in team.agents}
-            out = []
+            out, shots = [], []
             for k in tqdm(range(trials), desc="mas eval", unit="trial", disable=None, leave=False):
+                shots.append(views(env) if views is not None else None)
                 stats = team.play_episode(env, eval_episode_seed(seed, k), options={"trial": config.trials + k},
-                                          epsilon=eps)
+                                          epsilon=eps, views=shots[-1])
                 labels = opponent_labels(config.game.name, env, stats, team.agents)
                 rec = record(k, stats)
                 rec["learners"] = {name: {"module": stats.agents[name]["module"],
@@ -205,4 +231,4 @@ class ModularAlgorithm(Algorithm):
             n_modules = {name: agent.n_modules for name, agent in team.agents.items()}
         finally:
             env.close()
-        return {"trials": out, "n_modules": n_modules}
+        return {"trials": out, "n_modules": n_modules, "views": shots}

@@ -115,8 +115,9 @@ class TabularTeam:
             self.agents[name] = agent if isinstance(agent, ModularAgent) else ModularAgent.from_snapshot(agent)
 
     def play_episode(self, env, seed: int, options: dict | None = None,
-                     epsilon: dict[str, float] | None = None) -> EpisodeStats:
-        """One episode; learners observe (and learn, if learning) every transition.
+                     epsilon: dict[str, float] | None = None, views=None) -> EpisodeStats:
+        """One episode; learners observe (and learn, if learning) every transition; ``views`` (an
+        ``EpisodeFrames``, if given) takes its top views.
 
         Per env step each learner's ``Play.step`` is one compiled call: it discretises and holds, and when
         the hold ends it learns the transition and picks the next action, drawing from this team's
@@ -125,6 +126,8 @@ class TabularTeam:
         t0 = clock()
         obs, info = env.reset(seed=seed, options=options)
         env_s = clock() - t0
+        if views is not None:
+            views.start()
         if not self._rng_in_copy:
             state_of(self._rng, self._rng_state)
             self._rng_in_copy = True
@@ -143,6 +146,8 @@ class TabularTeam:
             frame_dt, first = self.frame_dt, env.possible_agents[0]
             frames = steps = 0
             while True:
+                if views is not None:
+                    views.label(", ".join(f"{name}: LM{play.selected}" for name, play in plays))
                 t1 = clock()
                 obs, rewards, terms, truncs, infos = env.step(actions)
                 env_s += clock() - t1
@@ -161,6 +166,8 @@ class TabularTeam:
                 if ended:
                     break
         finally:
+            if views is not None:
+                views.stop()
             for _, play in plays:
                 play.close()
             if self._rng_shared:
