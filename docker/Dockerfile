@@ -16,9 +16,10 @@ COPY envs ./envs
 COPY trainers ./trainers
 RUN pip install .
 
-# configs and benchmarks are read from the working directory (mas train configs/..., mas bench)
+# configs, benchmarks and studies are read from the working directory (mas train configs/..., mas bench, mas study)
 COPY configs ./configs
 COPY benchmarks ./benchmarks
+COPY studies ./studies
 
 # the Ray ports a head exposes (GCS, dashboard, client, job API through the dashboard)
 EXPOSE 6379 8265 10001

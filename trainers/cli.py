@@ -1,4 +1,4 @@
-"""The ``mas`` command: ``train``, ``eval``, ``reproduce``, ``pretrain``, ``watch``, ``bench``.
+"""The ``mas`` command: ``train``, ``eval``, ``reproduce``, ``pretrain``, ``watch``, ``bench``, ``study``.
 
 ``main(argv)`` returns on success and raises ``SystemExit(code)`` otherwise. A config problem (unknown
 or ill-typed key, bad game option, unusable ``--run-dir``) prints ``error: <message naming the key>``
@@ -54,24 +54,63 @@ def cmd_watch(args: argparse.Namespace) -> int:
     return 0
 
 
+def _scripts(folder, command: str) -> dict[str, str]:
+    """The scripts of ``folder`` (a module named ``_...`` is a script's helper), each with its docstring's
+    first line, read without importing it."""
+    import ast
+
+    if not folder.is_dir():
+        raise ConfigError(f"{command}: no {folder.name}/ folder beside the package ({folder}); run from a checkout")
+    out = {}
+    for path in sorted(folder.glob("*.py")):
+        if not path.stem.startswith("_"):
+            doc = ast.get_docstring(ast.parse(path.read_text(encoding="utf-8"))) or ""
+            out[path.stem] = doc.strip().splitlines()[0] if doc.strip() else ""
+    return out
+
+
+def _pick(scripts: dict[str, str], name: str | None, command: str, kind: str) -> bool:
+    """List ``scripts`` when no ``name`` is given (False), refuse an unknown one, True to run it."""
+    if name is None:
+        width = max(map(len, scripts), default=0)
+        print("\n".join(f"{n:{width}s}  {line}" for n, line in scripts.items()))
+        return False
+    if name not in scripts:
+        raise ConfigError(f"{command}: unknown {kind} {name!r}; available: {', '.join(scripts)}")
+    return True
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     import runpy
     from pathlib import Path
 
     folder = Path(__file__).resolve().parents[1] / "benchmarks"
-    # (a module named _... is a script's helper, not a benchmark)
-    scripts = sorted(p.stem for p in folder.glob("*.py") if not p.stem.startswith("_")) if folder.is_dir() else []
-    if not scripts:
-        raise ConfigError(f"bench: no benchmarks/ folder beside the package ({folder}); run from a checkout")
-    if args.name is None:
-        print("\n".join(scripts))
+    if not _pick(_scripts(folder, "bench"), args.name, "bench", "benchmark"):
         return 0
-    if args.name not in scripts:
-        raise ConfigError(f"bench: unknown benchmark {args.name!r}; available: {', '.join(scripts)}")
     saved = sys.argv
     sys.argv = [str(folder / f"{args.name}.py"), *args.args]
     try:
         runpy.run_path(sys.argv[0], run_name="__main__")
+    finally:
+        sys.argv = saved
+    return 0
+
+
+def cmd_study(args: argparse.Namespace) -> int:
+    import importlib
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    if not _pick(_scripts(root / "studies", "study"), args.name, "study", "study"):
+        return 0
+    if str(root) not in sys.path:   # studies/ is a package of the checkout, not of the installed project
+        sys.path.insert(0, str(root))
+    # imported under its own name, not run as __main__, so that its functions reach spawned processes
+    study = importlib.import_module(f"studies.{args.name}")
+    saved = sys.argv
+    sys.argv = [f"mas study {args.name}", *args.args]
+    try:
+        study.main(args.args)
     finally:
         sys.argv = saved
     return 0
@@ -144,10 +183,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--every", type=positive_int, default=2, metavar="K", help="draw every K-th physics frame")
     p.set_defaults(handler=cmd_watch)
 
-    p = sub.add_parser("bench", help="run a speed benchmark from benchmarks/ (e.g. env_speed)")
+    p = sub.add_parser("bench", help="list or run the speed benchmarks in benchmarks/ (e.g. env_speed)")
     p.add_argument("name", nargs="?", metavar="NAME", help="benchmark script name; omit to list them")
     p.add_argument("args", nargs=argparse.REMAINDER, help="arguments passed to the benchmark")
     p.set_defaults(handler=cmd_bench)
+
+    p = sub.add_parser("study", help="list or run the investigations in studies/ that back the docs' claims "
+                       "(e.g. gate_oracle)")
+    p.add_argument("name", nargs="?", metavar="NAME", help="study name; omit to list them")
+    p.add_argument("args", nargs=argparse.REMAINDER, help="arguments passed to the study (NAME --help: its own)")
+    p.set_defaults(handler=cmd_study)
     return parser
 
 

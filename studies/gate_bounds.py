@@ -1,4 +1,4 @@
-"""What success rate can ANY gate over the five behaviours reach in the 5-on-4 game (issue 4)?
+"""5-on-4: what success any gate over the five behaviours can reach, and oracles that know more.
 
 Plays hand-written gate policies that see only what the learned gate sees (the 9 behaviour values V,
 raw or binarized with the configured thresholds), on the evaluation seeds of ``mas eval``
@@ -36,11 +36,12 @@ episode. Also:
   always-dribble-shoot play.
 
 The behaviour modules come from the pretrain cache under the checkout (``runs/cache``; pretrained there
-first if missing, which takes minutes). Run (or ``mas bench gate_bounds ...``):
-    python benchmarks/gate_bounds.py --trials 500 --policy all
-    python benchmarks/gate_bounds.py --trials 500 --policy oracle1
-    python benchmarks/gate_bounds.py --trials 2000 --collect /tmp/tree.npz --analyze /tmp/tree.npz
-    python benchmarks/gate_bounds.py --trials 500 --diagnostics
+first if missing, which takes minutes). ``--analyze`` needs scikit-learn (the ``bench`` extra). Run
+(or ``python -m studies.gate_bounds ...``):
+    mas study gate_bounds --trials 500 --policy all
+    mas study gate_bounds --trials 500 --policy oracle1
+    mas study gate_bounds --trials 2000 --collect /tmp/tree.npz --analyze /tmp/tree.npz
+    mas study gate_bounds --trials 500 --diagnostics
 """
 
 from __future__ import annotations
@@ -50,26 +51,22 @@ import json
 import sys
 import time
 from collections import Counter
-
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "benchmarks"))   # _gate_tables, also when run through mas bench
+from trainers.algorithms.gate.behaviours import SHOOT, load_or_pretrain
+from trainers.algorithms.gate.plugin import GATE_STREAM
+from trainers.algorithms.gate.tabular import TabularGate
+from trainers.algorithms.gate.team import GateTeam, make_team, play
+from trainers.config import load_config
+from trainers.games import make_env
+from trainers.seeding import episode_seed, eval_episode_seed
+from studies._gate_replay import (check_replay, collect_tree, fair_oracle, jitter_oracle, oracle, p_shoot,
+                                  start_features)
+from studies._gate_tables import auc, knn_bounds, learned_bounds, table_bounds
 
-from trainers.config import load_config  # noqa: E402
-from trainers.seeding import eval_episode_seed  # noqa: E402
-from trainers.games import make_env  # noqa: E402
-from trainers.seeding import episode_seed  # noqa: E402
-from trainers.algorithms.gate.behaviours import SHOOT, load_or_pretrain  # noqa: E402
-from trainers.algorithms.gate.plugin import GATE_STREAM  # noqa: E402
-from trainers.algorithms.gate.tabular import TabularGate  # noqa: E402
-from trainers.algorithms.gate.team import GateTeam, make_team, play  # noqa: E402
-from _gate_replay import (check_replay, collect_tree, fair_oracle, jitter_oracle, oracle, p_shoot,  # noqa: E402
-                          start_features)
-from _gate_tables import auc, knn_bounds, learned_bounds, table_bounds  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 
 # ------------------------------------------------------------------------------ policies

@@ -6,7 +6,7 @@ A reset with the same env seed followed by the same action prefix reproduces a s
 ``jitter_oracle``: knowing the start scene only roughly) and the two-decision trees that
 ``_gate_tables.py`` analyzes offline (``collect_tree``, with what a gate could see at each decision:
 the 9 values, ``module_features``, the passer's observation and ``world_view``). Imported by
-``gate_bounds.py``; not a benchmark itself (``mas bench`` skips ``_`` names).
+``gate_bounds.py``; not a study itself (``mas study`` skips ``_`` names).
 """
 from __future__ import annotations
 

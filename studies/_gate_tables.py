@@ -4,7 +4,7 @@ policies can reach on two-decision trees that ``gate_bounds.py --collect`` playe
 On the saved trees (``success[k, a0, a1]``; at decisions 0 and 1 the 9 values ``V0``, ``V1``, the modules'
 features ``F0``, ``F1`` and the passer's observation ``O0``, ``O1``): no env, no learner of ours. Tables
 and kNN are numpy; ``learned_bounds`` fits gradient-boosted trees (scikit-learn). Imported by
-``gate_bounds.py`` (``--analyze``); not a benchmark itself (``mas bench`` skips ``_`` names).
+``gate_bounds.py`` (``--analyze``); not a study itself (``mas study`` skips ``_`` names).
 """
 from __future__ import annotations
 

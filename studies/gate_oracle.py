@@ -1,4 +1,4 @@
-"""Fig. 7 stage 3 (issue 3): how much of the stage-3 gap is the gate's, and how much is the information?
+"""Fig. 7 stage 3: how much of the gap is the gate's, how much the information (oracles told the side)?
 
 In stage 3 the interceptor picks a side at random every trial, and the passer's gate has to find out which
 from the trial's own transitions. This diagnostic trains ``configs/pass3on1_multi_schedule.yaml`` up to
@@ -24,23 +24,20 @@ decision of a trial, the mean responsibility the mixture gives the side's own mo
 action taken is not that module's greedy one: how fast the evidence comes in; and what the trial's first
 transitions (s, a, s', duration) tell of its side at all (``separability``, beside shuffled sides).
 
-    python benchmarks/gate_oracle.py [--seeds 8] [--workers 2] [--timeline] [--reveal-at K ...]
-                                     [--set KEY=VALUE]
+    mas study gate_oracle [--seeds 8] [--workers 2] [--timeline] [--reveal-at K ...] [--set KEY=VALUE]
 """
 from __future__ import annotations
 
 import argparse
 import copy
-import sys
 from collections import Counter
 from pathlib import Path
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
 
-from trainers.reproduce.common import run_parallel  # noqa: E402
+from trainers.reproduce.common import run_parallel
 
 CONFIG = ROOT / "configs" / "pass3on1_multi_schedule.yaml"
 MODES = ("gate", "learning", "acting", "both")

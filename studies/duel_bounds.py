@@ -1,4 +1,4 @@
-"""Table 1 (issue 3): can the side that switches between its two modules beat a side fixed to one?
+"""Table 1: can a side that switches between its two modules beat one fixed to a module, here?
 
 Table 1 wants, in each asymmetric row, the side free to switch between LM0 and LM1 to have the higher
 success rate against the side fixed to one module. This diagnostic asks whether that is reachable in
@@ -16,27 +16,23 @@ learning against it (a best response, as far as tabular learning finds one in ``
 "success" is the passer's (the ball reached a receiver); the interceptor's success is the passer's
 failure (it touched the ball); the rest are draws.
 
-    python benchmarks/duel_bounds.py [--seed 0] [--trials 1500] [--learn 600] [--eval 300] [--run RUN_DIR]
+    mas study duel_bounds [--seed 0] [--trials 1500] [--learn 600] [--eval 300] [--run RUN_DIR]
 """
 from __future__ import annotations
 
 import argparse
-import sys
 import tempfile
 import time
 from pathlib import Path
 
+import mas
+from trainers.algorithms.modular.team import TabularTeam
+from trainers.config import load_config
+from trainers.games import make_env
+from trainers.reproduce.common import train_one
+from trainers.seeding import episode_seed, eval_episode_seed
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-import mas  # noqa: E402
-from trainers.config import load_config  # noqa: E402
-from trainers.seeding import eval_episode_seed  # noqa: E402
-from trainers.games import make_env  # noqa: E402
-from trainers.reproduce.common import train_one  # noqa: E402
-from trainers.algorithms.modular.team import TabularTeam
-from trainers.seeding import episode_seed  # noqa: E402
 
 PASSER, INTERCEPTOR = "passer_0", "interceptor_0"
 
@@ -85,14 +81,14 @@ def scripted(tables: dict, config, module: int, side: str, trials: int, seed: in
         env.close()
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--trials", type=int, default=1500, help="duel training trials (the config's 1500)")
     ap.add_argument("--learn", type=int, default=600, help="further learning trials against the fixed module")
     ap.add_argument("--eval", type=int, default=300, help="greedy evaluation trials per row")
     ap.add_argument("--run", help="a finished duel1v1 run folder to use instead of training one")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     config = load_config(ROOT / "configs" / "duel1v1.yaml", [f"seed={args.seed}", f"trials={args.trials}",
                                                              "logging.tensorboard=false"])
     t0 = time.perf_counter()

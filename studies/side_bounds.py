@@ -1,4 +1,4 @@
-"""Fig. 7 stage 3 (issue 3): how well can the passer beat one fixed side, given time?
+"""Fig. 7: how well a one-module passer learns to beat each scripted interceptor side alone.
 
 Fig. 7 wants multi-module with schedule >= 15 points above monolithic with schedule in stage 3, where
 the interceptor picks a side at random every trial. This diagnostic asks what the game allows against
@@ -10,21 +10,19 @@ over both, then each run's last block. A passer that beats one side far more oft
 modules do in stage 3 shows that the gap is the learning system's (the gate, the few stage-3 trials per
 side), not the physics'.
 
-    python benchmarks/side_bounds.py [--trials 1500] [--seeds 4] [--block 250] [--workers 2]
+    mas study side_bounds [--trials 1500] [--seeds 4] [--block 250] [--workers 2]
 """
 from __future__ import annotations
 
 import argparse
-import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
 
-from trainers.reproduce.common import outcomes, run_parallel, train_one  # noqa: E402
+from trainers.reproduce.common import outcomes, run_parallel, train_one
 
 MONO = ROOT / "configs" / "pass3on1_mono_schedule.yaml"
 SIDES = ("right", "left")
