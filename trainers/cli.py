@@ -136,10 +136,16 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="mas", description="Modular multi-agent RL for RoboCup MSL games.")
+    parser = argparse.ArgumentParser(prog="mas", description="Modular multi-agent RL for RoboCup MSL games: train, "
+                                     "evaluate, reproduce the paper's figures, watch, benchmark. "
+                                     "`mas COMMAND --help` documents each command.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    p = sub.add_parser("train", help="run an experiment config")
+    p = sub.add_parser("train", help="run an experiment config, in process or on Ray workers", description=(
+        "Train CONFIG's algorithm for its trials into a run folder (config.yaml, metrics.jsonl, TensorBoard "
+        "events, tables.mas, checkpoints/). A learning algorithm plays on an embedded local Ray, one worker "
+        "per core, unless --workers 0 (in this process) or --address (a cluster). A bad config or flag "
+        "prints 'error: ...' and exits 2 before any run folder is made."))
     p.add_argument("config", metavar="CONFIG", nargs="?",
                    help="experiment YAML, e.g. configs/pass3on1_random.yaml (omitted with --resume)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -150,8 +156,13 @@ def build_parser() -> argparse.ArgumentParser:
     add_placement(p)  # --workers --address --resume --batch --max-staleness --checkpoint-every --max-restarts
     p.set_defaults(handler=cmd_train)
 
-    p = sub.add_parser("eval", help="evaluate a finished run (no learning); last stdout line: JSON rates")
-    p.add_argument("run_dir", metavar="RUN_DIR")
+    p = sub.add_parser("eval", help="evaluate a finished run (no learning); last stdout line: JSON rates", description=(
+        "Play evaluation trials of a finished run with learning off (its tables, the gate running). The lines "
+        "before the last show, per learning agent, which module it selected against the opponent's policy; "
+        'the last stdout line is {"success": .., "failure": .., "draw": .., "trials": N}. --restrict '
+        "passer_0=0 lets an agent choose only those modules (Table 1's LM0 / LM1 rows); --epsilon 1 is 100 % "
+        "random. An unknown agent or module exits 2."))
+    p.add_argument("run_dir", metavar="RUN_DIR", help="a finished run folder (mas train's)")
     p.add_argument("--trials", type=positive_int, default=500, metavar="N", help="evaluation trials (500)")
     p.add_argument("--epsilon", type=float, default=0.0, metavar="E", help="random-action rate (0)")
     p.add_argument("--restrict", action="append", default=[], metavar="AGENT=ID[,ID...]",
@@ -160,9 +171,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(handler=cmd_eval)
 
     p = sub.add_parser("reproduce", help="reproduce one of the paper's figures or tables "
-                       "(fig7 | table1 | fig13 | fig15), or the worker-count invariance of training (workers)")
-    p.add_argument("name", metavar="NAME", choices=["fig7", "table1", "fig13", "fig15", "workers"])
-    p.add_argument("--out", required=True, metavar="DIR")
+                       "(fig7 | table1 | fig13 | fig15), or the worker-count invariance of training (workers)",
+                       description=(
+        "Run one of the paper's experiments for K seeds in parallel processes and write into DIR results.json, "
+        "PNG plots and a markdown table with the paper's numbers beside ours, plus ordinary run folders "
+        "(usable with mas eval). fig7: the four 3-on-1 learning curves and the stage-3 module choice against "
+        "the interceptor's side; table1: the 1-vs-1 duel and its five rows; fig13 / fig15: the 5-on-4 gate "
+        "with / without the receivers' estimators; workers: the Fig. 7 learner on 0, 1, 2 and 4 workers "
+        "against the in-process run. Re-running reuses finished runs."))
+    p.add_argument("name", metavar="NAME", choices=["fig7", "table1", "fig13", "fig15", "workers"],
+                   help="fig7 | table1 | fig13 | fig15 | workers")
+    p.add_argument("--out", required=True, metavar="DIR", help="folder of the results and the run folders")
     p.add_argument("--seeds", type=positive_int, default=3, metavar="K", help="seeds per config (3)")
     p.add_argument("--workers", type=positive_int, metavar="N", help="processes (default: os.cpu_count())")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -173,23 +192,30 @@ def build_parser() -> argparse.ArgumentParser:
 
     from trainers.pretrain import add_parser as add_pretrain
 
-    add_pretrain(sub)  # mas pretrain CONFIG: the gate's a-priori behaviour modules (trainers.pretrain)
+    add_pretrain(sub)
 
-    p = sub.add_parser("watch", help="render episodes of a run or a config")
-    p.add_argument("target", metavar="RUN_DIR|CONFIG")
+    p = sub.add_parser("watch", help="render episodes of a run or a config to a GIF", description=(
+        "Write a GIF of a run's learned policy (greedy, learning off) or of random play of a config's game."))
+    p.add_argument("target", metavar="RUN_DIR|CONFIG", help="a run folder (its policy) or a config (random play)")
     p.add_argument("--out", metavar="FILE.gif", help="default: RUN_DIR/watch.gif, or <game>__<experiment>.gif")
-    p.add_argument("--episodes", type=positive_int, default=1, metavar="N")
-    p.add_argument("--seed", type=int, default=0, metavar="S")
+    p.add_argument("--episodes", type=positive_int, default=1, metavar="N", help="episodes (1)")
+    p.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the episodes (0)")
     p.add_argument("--every", type=positive_int, default=2, metavar="K", help="draw every K-th physics frame")
     p.set_defaults(handler=cmd_watch)
 
-    p = sub.add_parser("bench", help="list or run the speed benchmarks in benchmarks/ (e.g. env_speed)")
+    p = sub.add_parser("bench", help="list or run the speed benchmarks in benchmarks/ (e.g. env_speed)", description=(
+        "Without NAME, list the speed benchmarks of benchmarks/ with the first line of each docstring; with "
+        "NAME, run it with ARGS (NAME --help: its own options). Each prints ratios against a baseline "
+        "measured in the same run. Needs a checkout."))
     p.add_argument("name", nargs="?", metavar="NAME", help="benchmark script name; omit to list them")
     p.add_argument("args", nargs=argparse.REMAINDER, help="arguments passed to the benchmark")
     p.set_defaults(handler=cmd_bench)
 
     p = sub.add_parser("study", help="list or run the investigations in studies/ that back the docs' claims "
-                       "(e.g. gate_oracle)")
+                       "(e.g. gate_oracle)", description=(
+        "Without NAME, list the studies of studies/ with the first line of each docstring; with NAME, run it "
+        "with ARGS (NAME --help: its own options). docs/studies.md says what each asks and found. Needs a "
+        "checkout."))
     p.add_argument("name", nargs="?", metavar="NAME", help="study name; omit to list them")
     p.add_argument("args", nargs=argparse.REMAINDER, help="arguments passed to the study (NAME --help: its own)")
     p.set_defaults(handler=cmd_study)

@@ -31,9 +31,13 @@ def pretrain(config_path: str, overrides: list[str] | None = None) -> str:
 
 def add_parser(sub) -> None:
     """The ``pretrain`` subcommand for ``trainers.cli``."""
-    p = sub.add_parser("pretrain", help="pretrain (or find cached) the behaviour modules of a gate config")
-    p.add_argument("config", metavar="CONFIG")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    p = sub.add_parser("pretrain", help="pretrain (or find cached) the behaviour modules of a gate config",
+                       description="Train, or find in algo.pretrain.cache, the 5-on-4 behaviour modules (the "
+                       "lower layer) that CONFIG's gate uses; mas train of a gate config does this itself when "
+                       "needed. Prints the pretrain statistics as JSON, then the artifact's path.")
+    p.add_argument("config", metavar="CONFIG", help="a gate config, e.g. configs/offense5on4.yaml")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a config key (dotted path; value parsed as YAML); repeatable")
     p.set_defaults(handler=lambda args: (pretrain(args.config, args.set), 0)[1])
 
 
