@@ -11,8 +11,7 @@
 # novel (s, a) included (min_visits 0), is < 0.05 (macro transitions are far more predictable
 # than primitive ones, hence the higher threshold than in the Fig. 7 configs); 15 in a row assign
 # the second module, allowed once the first has learned 3000 transitions (~350 trials); the new
-# module stays selected for 1000 transitions (~120 trials). With these, both agents assigned their
-# second module after ~430-450 trials and used both in the last 500 trials (seed 0).
+# module stays selected for 1000 transitions (~120 trials). What they gave: docs/reproduction.md.
 experiment: duel1v1
 seed: 0
 trials: 1500

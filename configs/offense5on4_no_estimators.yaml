@@ -5,10 +5,9 @@
 # Run: mas train configs/offense5on4_no_estimators.yaml      Figures: mas reproduce fig15 --out DIR
 experiment: gate_no_estimators
 seed: 0
-trials: 5000            # at least the issue's 1500: the 512-state gate needs ~5000 to learn what its
-                        # state allows (greedy 10.8 % at 1500, 15.1 % at 5000, seeds 0-2; the best
-                        # table over its states, mas bench gate_bounds --analyze: 16.5 %); Fig. 15's
-                        # gate runs as long, so the two compare at convergence
+trials: 5000            # at least the 1500 asked: the 512-state gate needs ~5000 to learn what its
+                        # state allows (docs/reproduction.md); Fig. 15's gate runs as long, so the two
+                        # compare at convergence
 
 game:
   name: offense5on4
@@ -19,13 +18,14 @@ algo:
   estimators: false       # gate state = 4 pass values + 1 dribble-shoot value (32 states)
   epsilon: 0.2            # 80 % greedy / 20 % random
   alpha: 0.001            # gate step size: its floor under the visits schedule
-  alpha_schedule: visits  # step max(alpha, 1/n) at an entry's n-th update (a sample average); 'constant':
-                          # alpha every update (greedy gate 7.7 % with alpha 0.1, against 10.5 %: issue 4)
+  alpha_schedule: visits  # step max(alpha, 1/n) at an entry's n-th update (a sample average: an entry's
+                          # first updates count fully, not by alpha); 'constant': alpha every update
+                          # (it learned less, docs/reproduction.md)
   gamma: 0.99             # gate discount per simulated second (semi-Markov: gamma ** (frames * dt))
   q_init: 0.0
-  thresholds:             # bit = value >= threshold
-    pass_value: 0.7       # V_pass: estimated probability that the receiver traps the pass (median ~0.83)
-    shot_value: 0.2       # V_shoot: discounted probability that dribble-shoot scores (~84th percentile)
+  thresholds:             # bit = value >= threshold, chosen from the values' quantiles (docs/reproduction.md)
+    pass_value: 0.7       # V_pass: estimated probability that the receiver traps the pass
+    shot_value: 0.2       # V_shoot: discounted probability that dribble-shoot scores
     receive_value: 0.1    # V_receive of receiver i's reconstructed view (P(reception) x its V_shoot)
   pretrain:
     trials: 3000          # random-behaviour episodes for the modules

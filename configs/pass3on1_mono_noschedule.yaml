@@ -3,7 +3,8 @@
 # from the first trial on (750 trials; Fig. 7 "without scheduling").
 # Run: mas train configs/pass3on1_mono_noschedule.yaml   (all four curves: mas reproduce fig7)
 #
-# Learner choices (the same in all four Fig. 7 configs but max_modules and the schedule):
+# Learner choices (the same in all four Fig. 7 configs but max_modules and the schedule; what each
+# was measured to do: docs/reproduction.md, "The Fig. 7 learner's choices, as measured"):
 # - reward: +1 for a successful pass, 0 otherwise (the paper gives the passer only a positive
 #   reward, §2.3; with -1 for an interception the passer learns to avoid the ball: draws are 0).
 # - hold 30: an action is kept while the abstract state does not change (up to 30 decisions of
@@ -13,25 +14,17 @@
 #   (0.02 + 0.28 * 3000 / (3000 + n)); a newly assigned module explores afresh.
 # - gamma 0.7 per simulated second (semi-Markov discount), q_init 0 (optimism explored too
 #   slowly with 27 actions).
-# - gate and module assignment (chosen from the window fits of a mature module, seed 0):
-#   window 5 transitions (about a fifth of a trial: the gate must switch within a trial in
-#   stage 3; with 20 the previous trial's transitions kept the wrong module selected, it learned
-#   the other side too and took over both). A transition is unexplained when the selected
-#   module's geometric-mean predictive likelihood over the window is < 0.002, novel (s, a)
-#   included (min_visits 0: with the interceptor's side visible in the state, a new side shows
-#   up mostly as novel states); 25 unexplained among the last 50 transitions assign a new
-#   module (patience 25, patience_window 50: a count, not a run; 10 in a row also fired on the
-#   sporadic runs of novel states of a stage-1 module still exploring, and assigned the second
-#   module before the side switch, at trials 145-239, in 12 of 20 seeds of multi + schedule;
-#   25 of 50 assigned it at trials 250-256 in 19 of 20, once at 211); only once every module has
-#   learned 4000 transitions (~150 trials: before that novelty is everywhere); the new module
-#   stays selected for 3000 transitions (~115 trials) so that it can compete with the old one
-#   (with 1500 the old module, trained on far more data, won new-side trials back once the lock
-#   ended and learned them, e.g. 67 % of the left side's stage-3 transitions in seed 0; multi +
-#   schedule ended stage 2 at 37.9 % and scored 50.3 % in stage 3, against 53.5 % and 52.3 % with
-#   3000, 20 seeds).
-# - at most 2 modules: with 4 (and window 20), a third module was assigned at the onset of
-#   stage 3.
+# - gate and module assignment: window 5 transitions (about a fifth of a trial: the gate must
+#   switch within a trial in stage 3, and a longer window keeps the previous trial's module
+#   selected). A transition is unexplained when the selected module's geometric-mean predictive
+#   likelihood over the window is < 0.002, novel (s, a) included (min_visits 0: with the
+#   interceptor's side visible in the state, a new side shows up mostly as novel states); 25
+#   unexplained among the last 50 transitions assign a new module (patience 25, patience_window
+#   50: a count, not a run, which the sporadic runs of novel states of a module still exploring
+#   also make); only once every module has learned 4000 transitions (~150 trials: before that
+#   novelty is everywhere); the new module stays selected for 3000 transitions (~115 trials) so
+#   that it can compete with the old one, trained on far more data.
+# - at most 2 modules: one per interceptor side.
 # - learn_by episode: the gate picks the acting module step by step, but with two modules a trial's
 #   transitions are learned when it ends, by the module whose model predicts the whole trial best
 #   (mas.modular_agent; with one module, and while a new one is locked in, learning is step by step,
@@ -42,13 +35,8 @@
 #   passer acts greedily on both modules' Q weighted by their responsibilities (softmax of the
 #   window scores: the posterior over the two sides), so until the trial shows its side it hedges
 #   between them (mas.modular_agent). With the window kept from the previous trial and the selected
-#   module acting, that trial's module played the first steps: in stage 3 of multi + schedule a
-#   trial after one of the other side succeeded 53.2 % of the time, after one of the same side
-#   66.4 % (seeds 0-39, fig7.md); with both settings 62.6 and 62.7 %. Stage 3 rose from 59.6 to
-#   62.6 % (paired standard error 1.8; +5.6 over seeds 0-19, +0.5 over seeds 20-39); the end of
-#   stage 2 fell from 54.9 to 48.7 % (hedging on the left side's trials too). Either setting
-#   alone did less (seeds 0-5: clearing only 60.4 %, mixing only 58.5 %, neither 58.1 %, both
-#   63.7 %). With one module neither changes what is learned or done.
+#   module acting, that trial's module played the first steps. With one module neither changes what
+#   is learned or done.
 experiment: mono_noschedule
 seed: 0
 trials: 750
