@@ -8,13 +8,13 @@ player running, single process. The bare-step baseline is timed in the same run 
   step of the very scenes the frames simulated (contacts, ball at a robot, ...); the first step of
   an episode, which goes through pymunk's validating `Space.step`, is not timed;
 - *after the run*: the env's space as the last episode left it, stepped 20 000 times in a row with
-  the bodies coasting (what earlier versions of this script printed: scene-dependent, ~0.8-1.3 us).
+  the bodies coasting: one scene's cost, which depends on where the episode ended; printed for
+  reference.
 
-The in-play figure is the scenes' cost, not a cold cache's: 5-on-4 scenes sampled from the run,
-rebuilt in a fresh World and stepped 50 times in a tight loop, cost the same (~2.2-2.5 us).
+The in-play figure is the scenes' cost, not a cold cache's (docs/benchmarks.md has the check).
 
-Frame times come from the untimed pass. Target for 5-on-4 (issue 2): >= 1000 simulated s per wall s
-and a full frame <= 20x the bare step (in play).
+Frame times come from the untimed pass. Target for 5-on-4: >= 1000 simulated s per wall s and a full
+frame <= 20x the bare step (in play).
 
     python benchmarks/env_speed.py [--decisions 3000] [--games pass3on1 offense5on4]
 """

@@ -10,9 +10,9 @@
    that only held the action (discretise, hold: ``mas.holding``) and those that also decided (model
    update, planning, module selection, the next action: ``mas.play``), what Python finishes of them,
    the episode's start and end, its per-learner records, the between-episode replan and the rest: the
-   team's per-step loop. The issue's learner time, model update + planning + selection, is the steps
-   that decided, what Python finished of them, the held transitions learned at the episode's end
-   (learning by episode) and the replan, against that run's env time (its timers
+   team's per-step loop. The learner time the target counts, model update + planning + selection, is
+   the steps that decided, what Python finished of them, the held transitions learned at the
+   episode's end (learning by episode) and the replan, against that run's env time (its timers
    included: an upper bound). Target: <= 5 % of env time.
 2. Where the rest of the learner time comes from: the env outputs of a third run, recorded (not the
    first: keeping them slows the env), are played back to a fresh team, which makes the same decisions
@@ -185,7 +185,7 @@ PARTS = (("decided", "step that decided (+ model update, planning, selection, ac
          ("records", "the episode's per-learner record"), ("loop", "the per-step loop"))
 
 
-# The issue's learner time: model update + planning + selection (the steps that decided, what Python finished
+# The learner time the target counts: model update + planning + selection (the steps that decided, what Python finished
 # of them, the held transitions learned at the episode's end, the replan); the held steps, open/close,
 # records and the loop are the rest of the non-env time.
 LEARNING = ("decided", "resolve", "episode", "replan")

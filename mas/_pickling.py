@@ -1,15 +1,15 @@
 """Compact pickles of the learners' dense tables, which are mostly one value.
 
 A ``ForwardModel`` of the Fig. 7 passer holds 3 x S x A count/sum arrays and the per-(s,a) list heads,
-a ``Planner`` its Q/coef/V/U vector, sized for every (s,a) although a run visits ~15 % of them: ~2.4 MB
-per module, nearly all zeros (or -1). Distributed training ships the live learners to the workers as
-one pickle per master version (``trainers.distributed``), so ``__getstate__`` stores such an array as
-its shape, dtype, fill value and the (index, value) pairs that differ from the fill: ~10x smaller, and
-restored bit for bit (entries are compared by their bits, so -0.0 and NaN payloads survive).
+a ``Planner`` its Q/coef/V/U vector, sized for every (s,a) although a run visits few of them: nearly all
+zeros (or -1). Distributed training ships the live learners to the workers as one pickle per master
+version (``trainers.distributed``), so ``__getstate__`` stores such an array as its shape, dtype, fill
+value and the (index, value) pairs that differ from the fill: far smaller, and restored bit for bit
+(entries are compared by their bits, so -0.0 and NaN payloads survive).
 
 A worker unpickles a new version every batch. Fresh arrays of that size cost a page fault per 4 KB page
-(~1.3 of the ~1.8 ms a 3-on-1 load took, and more faults while it plays), so :func:`reusing` lends the
-memory of the version it replaces: within it, the arrays unpickled here (:func:`empty`) take a spare
+(most of a load's time, and more faults while it plays), so :func:`reusing` lends the memory of the
+version it replaces: within it, the arrays unpickled here (:func:`empty`) take a spare
 array of their shape and dtype, warm, instead of new memory.
 """
 from __future__ import annotations

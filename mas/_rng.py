@@ -1,11 +1,11 @@
 """NumPy's PCG64 draws inside compiled code: ``Generator.random()`` and ``Generator.integers(n)``.
 
 The play loop acts inside one compiled call per env step (``mas.play``), and passing a
-``numpy.random.Generator`` into numba costs ~12 us a call. So the generator's state travels as six
-uint64 (``state_of``: the 128-bit LCG state and increment, high words first, then ``has_uint32`` and
-``uinteger``, the 32-bit half it keeps for the next 32-bit draw), the kernels below advance it exactly
-as NumPy does, and ``restore`` writes it back: the stream is the Generator's own, draw for draw
-(``tests/test_rng.py`` checks it against NumPy).
+``numpy.random.Generator`` into numba costs far more than the draws themselves. So the generator's
+state travels as six uint64 (``state_of``: the 128-bit LCG state and increment, high words first, then
+``has_uint32`` and ``uinteger``, the 32-bit half it keeps for the next 32-bit draw), the kernels below
+advance it exactly as NumPy does, and ``restore`` writes it back: the stream is the Generator's own,
+draw for draw (``tests/test_rng.py`` checks it against NumPy).
 
 - ``next64``: the PCG64 step (state = state * M + inc mod 2**128) and its XSL-RR output of the new state.
 - ``random``: ``(next64 >> 11) * 2**-53``, NumPy's ``next_double``.

@@ -2,12 +2,12 @@
 (s,a), prioritized sweeping with its priority queue, the model's entry table (count, look-up, merge),
 a learning module's whole step (``learn``) and the greedy action.
 
-The expressions and their operation order are those of the pure-Python planner they replace
-(numba's default, no fastmath, allows no reassociation or fused multiply-add), so Q, V and U are
-bit-for-bit the same; the queue is a binary heap ordered exactly like heapq's ``(-priority, state)``
+The expressions and their operation order are those of the pure-Python planner that the tests keep as
+the reference (numba's default, no fastmath, allows no reassociation or fused multiply-add), so Q, V and
+U are bit-for-bit the same; the queue is a binary heap ordered exactly like heapq's ``(-priority, state)``
 tuples, so it pops states in the same order.
 
-Data layout (one array per argument kind: numba's dispatch costs ~0.1 us per array argument):
+Data layout (one array per argument kind: numba's dispatch cost grows with every array argument):
 
 - ``F``, float64, the planner's tables: ``Q`` (S*A, row-major) | ``coef`` (S*A: gamma ** tau / n,
   the weight of one count) | ``V`` (S+1) | ``U`` (S+1) | ``queued`` (S+1: highest priority queued).

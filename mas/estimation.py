@@ -30,10 +30,11 @@ ball device and kicker entries, which the passer cannot know, are NaN; ``time_le
 receive module evaluates the reconstructed view exactly as it evaluates a real one. Objects beyond the
 passer's own range (observed at the clip distance) are placed at that distance along their bearing:
 the best the passer knows. ``Scene(obs).seen_from(i)`` is the same estimate without the rotation
-(positions relative to receiver i, clipped to the range): the gate uses it, as it is 5x cheaper and
-the features are rotation-free. In noise-free situations within range and with the receiver facing the ball
-the reconstruction equals the simulator's observation of that receiver (``tests/test_gate.py``); the
-features above are heading-free (distances and clearances), so they are right whatever its heading.
+(positions relative to receiver i, clipped to the range): the gate uses it, as it skips the rotation,
+which the rotation-free features do not need. In noise-free situations within range and with the
+receiver facing the ball the reconstruction equals the simulator's observation of that receiver
+(``tests/test_gate.py``); the features above are heading-free (distances and clearances), so they are
+right whatever its heading.
 """
 from __future__ import annotations
 

@@ -2,7 +2,7 @@
 
 ``mas.estimation`` is the specification (``pass_features``, ``shot_features``, ``Scene.seen_from`` +
 ``receive_features``, each binned by a ``FeatureBins``); this is the same arithmetic as one numba
-kernel, because the gate evaluates it at every decision (~120 us as Python, ~3 us here). Operation
+kernel, because the gate evaluates it at every decision, where Python's per-call cost dominates. Operation
 order is kept (numba compiles without fastmath: no reassociation, no fused multiply-add) so the
 positions, distances and clearances are the Python ones; the one library difference is ``math.hypot``
 (CPython's own correctly-rounded ``vector_norm`` vs the C library's ``hypot``, both within one ulp),

@@ -32,7 +32,7 @@ other situation's transitions and drifts towards predicting both.  With ``"episo
 several modules and no newly assigned one is locked in, the transitions a module would learn are held
 until ``end_episode``, which gives them all to the module whose model (as it was during the episode)
 predicts the held sequence best: the gate's hard choice over the whole episode, in hindsight.  Selection,
-acting and module assignment go on step by step as before; with one module, or while a new one is
+acting and module assignment go on step by step as with ``"step"``; with one module, or while a new one is
 locked in, it learns step by step.  Episodes then play on tables frozen since the last one ended.
 
 Acting on the mixture (``act_on="mixture"``; hard selection).  Early in an episode the window cannot yet

@@ -27,9 +27,9 @@ the queue (e.g. between episodes).
 
 The incremental backup and the sweep are compiled (``mas._sweep``, one call per ``update``); the
 tables are numpy arrays in the flat layout those kernels share with the model's entry table.  The
-results are bit-for-bit those of the earlier pure-Python planner (same operations in the same order;
-the queue pops in heapq's ``(-priority, state)`` order).  ``export`` and the properties hand out
-copies.
+results are bit-for-bit those of the pure-Python reference in ``tests/test_mas_planner.py`` (same
+operations in the same order; the queue pops in heapq's ``(-priority, state)`` order).  ``export`` and
+the properties hand out copies.
 """
 from __future__ import annotations
 

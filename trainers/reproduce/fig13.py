@@ -18,7 +18,7 @@ random (``epsilon 1``), as ``mas eval`` does. Writes into ``DIR``:
                                 "eval": {"greedy": {"success", "failure", "draw", "per_seed": [...]},
                                          "random": {...}}},
                  "no_estimators": {...}},
-     "checks": {...each of the issue's requirements, true/false, with the numbers}}
+     "checks": {...each target from the paper's numbers, true/false, with the numbers}}
 
 ``<fig>_rates.png`` (success / failure / draw over the last 100 trials vs trial, mean over seeds and
 min-max band; Fig. 13a / Fig. 15), ``<fig>_passes.png`` (passes per episode, 100-trial moving mean;

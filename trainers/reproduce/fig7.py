@@ -9,7 +9,7 @@ Runs ``configs/pass3on1_{multi,mono}_{schedule,noschedule}.yaml`` for seeds 0..K
                                     "stages": {"stage1_end": .., "stage2_mean": .., "stage2_end": ..,
                                                "stage3_mean": ..}, "n_modules": [...per seed]},
                  ...},
-     "checks": {...the shape the issue asks for, each true/false...}}
+     "checks": {...the shape checks (the paper's curves as targets), each true/false...}}
 
 ``fig7.png`` (mean over seeds, min-max band, stage boundaries) and ``fig7.md`` (stage means beside
 the paper's qualitative result). Stage means: ``stage1_end`` = success rate of the last 50 trials
@@ -142,7 +142,7 @@ def run(out: Path, *, seeds: int, workers: int | None, overrides: list[str]) -> 
 
 
 def checks(st: dict[str, dict[str, float]]) -> dict[str, bool]:
-    """The Fig. 7 shape the issue asks for, on the means over seeds."""
+    """The Fig. 7 shape checks, on the means over seeds: the paper's curves as quantitative targets."""
     ms, os_, mn, on = (st[n] for n in NAMES)
     return {
         "stage1_both_scheduled_ge_60": ms["stage1_end"] >= 0.6 and os_["stage1_end"] >= 0.6,

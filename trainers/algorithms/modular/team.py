@@ -58,8 +58,9 @@ class TabularTeam:
         self.record = False             # keep each episode's observed transitions (last_transitions)
         self.last_transitions: dict[str, np.ndarray] | None = None
         # The action noise's generator. Episodes draw from a copy of its state (``mas._rng``); copying it
-        # in or out costs ~10-20 us, so a generator the team alone holds is copied in once and brought up
-        # to date only when asked for (``rng``, ``rng_state``); one handed out or in is kept up to date.
+        # in or out is a round of Python calls, so a generator the team alone holds is copied in once and
+        # brought up to date only when asked for (``rng``, ``rng_state``); one handed out or in is kept up
+        # to date.
         # _rng_in_copy: the copy is the current state (the generator may be behind it).
         self._rng = np.random.default_rng(np.random.SeedSequence((seed, 0x7AB)))
         self._rng_state = np.zeros(6, dtype=np.uint64)
