@@ -51,7 +51,7 @@ def test_learner_speed_replays_the_same_decisions(capsys):
     main(["bench", "learner_speed", "--trials", "12", "--skip-fig7", "--sweep-mb", "1"])
     out = capsys.readouterr().out
     assert "learner / env" in out
-    # the learner time is part of the timed run's non-env time, not all of it
+    # the learner time the target counts is part of the timed run's non-env time, not all of it
     learning = float(re.search(r"model update \+ planning \+ selection / env +([0-9.]+)%", out).group(1))
     rest = float(re.search(r"all but env time / env +([0-9.]+)%", out).group(1))
     assert 0 < learning < rest
