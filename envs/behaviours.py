@@ -233,7 +233,7 @@ def go_to_gazing(world: World, jobs: list[float], out: np.ndarray) -> None:
     """`go_to` for many robots at once, each gazing at the ball: `jobs` is flat, i, tx, ty, i, tx, ty,
     ...; for each, `out[i]` = (xd, yd, wd) driving robot i to (tx, ty) at up to its top speed. `out`
     is an (n_robots, 3) float array such as `world.commands`. Compiled (`envs.kernels`): as a Python
-    loop it was ~9k instructions per robot, the largest part of a 5-on-4 frame's scripts; flat jobs
+    loop it was the largest part of a 5-on-4 frame's scripts; flat jobs
     pack without a per-robot tuple."""
     rows = np.empty((len(jobs) // 3, 3))
     _pack_into(f"{len(jobs)}d", rows, 0, *jobs)

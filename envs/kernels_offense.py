@@ -7,7 +7,7 @@ docstring says how bit-identity with the Python is kept: operation order, `py_hy
 `offense_frame` calls `passer_command`, `offense_commands` and `kernels.body_velocities` in the order
 the Python glue called them, so the results are theirs.
 
-numba's dispatch costs ~0.06 µs per scalar argument and ~0.2 µs per array, so the game's own arrays
+numba's dispatch costs per argument, an array more than a scalar, so the game's own arrays
 travel packed in two, and with them the scalars that change only at a decision, a kick or a replan:
 `ints` = modes (9) | pass-and-go frames (5) | marks (3 × 2) | passer, macro kind, receiver, catcher,
 idle ball mode, interceptor; `floats` = formation slots (5 × 2) | `offense_commands` constants
@@ -153,8 +153,8 @@ def _nearest_first(state, idx, lo, hi, x, y, two):
 def offense_observations(state, out, orders, cooldown, k, bx, by, decider, interceptor, live, ban, time_left, two):
     """Noise-free observations of the 5-on-4 game's nine agents (`Offense5on4Env._observe`), row i for
     body i (offence 36 entries, defence 31), as float64: the caller rounds them to float32 with numpy.
-    (Stores to a float32 array from here left pymunk's cpSpaceStep ~3x slower for the rest of the
-    process, measured on this machine's CPU; numpy's conversion does not.) Ball (bx, by) as `World.s`
+    (Stores to a float32 array from here left pymunk's cpSpaceStep slower for the rest of the
+    process; numpy's conversion does not.) Ball (bx, by) as `World.s`
     has it."""
     o = np.empty(40)  # pose, ball, then the entries as float64
     idx = np.empty(9, np.int64)

@@ -25,10 +25,8 @@ Passer actions (macro actions, each a closed-loop behaviour with ball gazing)
           of 5 points spread between the posts, the one whose shot line passes farthest from every
           other robot, turned about the shooter by an aim error drawn from N(0, `shot_noise`²) rad
           (so long shots miss more often, as a real kicker's would).
-          Why `shot_range`: the scripted defence never guards the goal, so with shots from anywhere
-          dribble-shoot alone scored 25 % and random play 10 % (paper: 2 %); with 10 m, random play
-          gives about 6 % success, 89 % failure, 6 % draw, always dribble-shoot 13.5 % (1000 episodes
-          on `mas eval`'s seeds, `benchmarks/gate_bounds.py`).
+          Why `shot_range`: the scripted defence never guards the goal, so shots from anywhere
+          make random play score far above the paper's 2 % (docs/reproduction.md has the figures).
 Receiver order (`receiver_order`, fixed at each decision, the same in the observation, the action
     and `infos[agent]["receivers"]`): "bearing" (default) = by bearing from the player's heading,
     clockwise-most first: receiver 1 is the one most to its right, receiver 4 most to its left;

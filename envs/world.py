@@ -15,7 +15,7 @@ Each robot's ball device has three modes per frame (`BALL_*`):
     receive and to dribble).
 
 The hot loop reads and writes all bodies at once through `pymunk.batch` instead of per-body
-properties: per-body Vec2d access costs ~3 µs each, the batch call ~3 µs for the whole scene. The
+properties: one batch call costs about what one body's Vec2d access does, for the whole scene. The
 per-robot command limits between the two run compiled (`envs.kernels`).
 """
 
@@ -40,7 +40,7 @@ _ffi, _lib = pymunk._chipmunk.ffi, pymunk._chipmunk.lib
 _cp_space_step = _lib.cpSpaceStep
 _each_body, _set_position, _set_velocity = _lib.cpSpaceEachBody, _lib.cpBodySetPosition, _lib.cpBodySetVelocity
 # The setters pymunk's properties call, called directly in `reset`: every property set goes through
-# pymunk's Python __setattr__ hook first (~1 µs), and a reset makes ~100 of them.
+# pymunk's Python __setattr__ hook first, and a reset makes about a hundred of them.
 _set_angle, _set_sensor = _lib.cpBodySetAngle, _lib.cpShapeSetSensor
 _set_type, _set_elasticity, _set_friction = (_lib.cpShapeSetCollisionType, _lib.cpShapeSetElasticity,
                                              _lib.cpShapeSetFriction)
@@ -76,8 +76,8 @@ class PhysicsParams:
 
 
 class _Body(pymunk.Body):
-    """pymunk.Body without the no-op attribute hook of pymunk's typing mixin (~0.5 µs per attribute
-    pymunk sets while building a body; a reset builds ~40 objects)."""
+    """pymunk.Body without the no-op attribute hook of pymunk's typing mixin (paid for every attribute
+    pymunk sets while building a body, and a reset builds dozens of them)."""
 
     __slots__ = ()
     __setattr__ = object.__setattr__
@@ -327,7 +327,7 @@ class World:
             self.space.step(sub)  # the wrapper validates newly added bodies once
             steps -= 1
         # Nothing is added or removed during a step here, so pymunk's bookkeeping around cpSpaceStep
-        # (post-step callbacks, deferred removals) has nothing to do; calling it directly saves ~60 %.
+        # (post-step callbacks, deferred removals) has nothing to do; calling it directly skips it.
         for _ in range(steps):
             _cp_space_step(cp_space, sub)
         self.frame += 1
@@ -348,7 +348,7 @@ class World:
     def _ball_device(self, modes: np.ndarray) -> None:
         """Kick or hold the ball for robots that have it in their kick region (lowest index wins)."""
         p, n = self.params, self.n_robots
-        ball = self._ball._body  # cpBody setters direct: Body's __setattr__ hook costs ~2 µs per set
+        ball = self._ball._body  # cpBody setters direct: skip Body's __setattr__ hook on every set
         for i in sorted(self.in_region):
             mode = modes[i]
             if mode == BALL_KICK and self.cooldown[i] <= 0.0:
