@@ -189,14 +189,14 @@ def steady_fps(out: dict) -> float:
 def call_overhead(config_path: Path, n: int = 300) -> float:
     import ray
 
-    from trainers.distributed.workers import remote_worker_class
+    from trainers.distributed.workers import pack, remote_worker_class
     from trainers.registry import get_algo
 
     config = load(config_path, 1)
     algorithm = get_algo(config.algo.name)
     with tempfile.TemporaryDirectory() as tmp:
         shared = algorithm.setup(config, Path(tmp))
-    actor = remote_worker_class(0).remote(algorithm, config.model_dump(mode="json"), ray.put(shared))
+    actor = remote_worker_class(0).remote(pack(algorithm), config.model_dump(mode="json"), ray.put(pack(shared)))
     ray.get(actor.pid.remote())
     t0 = time.perf_counter()
     for _ in range(n):  # sequential round trips of a near-empty call on purpose: the latency of one call

@@ -144,14 +144,14 @@ def test_restarted_gate_worker_gets_the_modules_again(tmp_path, sets, local_ray)
 
     import ray
 
-    from trainers.distributed.workers import remote_worker_class
+    from trainers.distributed.workers import pack, remote_worker_class
 
     config = load_config(CFG, [*sets, "algo.image_every=2"])  # trial 4 is rendered
     shared = GATE.setup(config, tmp_path)
     assert (tmp_path / "modules.mas").is_file()
     tables = pickle.dumps(GATE.master(config, GATE.make_env(config, playing=False), shared).export())
-    shared_ref = ray.put(shared)  # held, as the driver holds it for the whole run (else no restart)
-    actor = remote_worker_class(1).remote(GATE, config.model_dump(mode="json"), shared_ref)
+    shared_ref = ray.put(pack(shared))  # held, as the driver holds it for the whole run (else no restart)
+    actor = remote_worker_class(1).remote(pack(GATE), config.model_dump(mode="json"), shared_ref)
     try:
         before = ray.get(actor.run_batch.remote([4, 5], 0, tables))
         os.kill(before["pid"], signal.SIGKILL)

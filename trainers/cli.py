@@ -2,7 +2,8 @@
 
 ``main(argv)`` returns on success and raises ``SystemExit(code)`` otherwise. A config problem (unknown
 or ill-typed key, bad game option, unusable ``--run-dir``) prints ``error: <message naming the key>``
-to stderr and exits 2 before any run folder is made.
+to stderr and exits 2 before any run folder is made; a run that cannot go on (``RunError``: its Ray
+workers are lost) prints ``error: <why and how to resume>`` and exits 1.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import sys
 from typing import Callable
 
 from trainers.argtypes import positive_int
-from trainers.errors import ConfigError
+from trainers.errors import ConfigError, RunError
 
 Handler = Callable[[argparse.Namespace], int]
 
@@ -40,11 +41,22 @@ def cmd_train(args: argparse.Namespace) -> int:
         games.check_game(config.game, config.seed)
         path = run_dir.make_run_dir(config, args.run_dir)
     print(f"mas train: run folder {path}", file=sys.stderr)
-    with run_dir.MetricsLogger(path, tensorboard=config.logging.tensorboard,
-                               log_every=config.logging.log_every) as logger:
-        distributed.run(algorithm, config, run_dir.RunContext(path, logger), args)
-        print(f"mas train: {logger.summary()} -> {path}", file=sys.stderr)
-    return 0
+    options, on_ray = distributed.placement(algorithm, args, path)
+
+    def train(attempt: int) -> int:
+        with distributed.prepare(options, on_ray) as prepared:  # Ray starts now, beside the logger's imports
+            with run_dir.MetricsLogger(path, tensorboard=config.logging.tensorboard,
+                                       log_every=config.logging.log_every) as logger:
+                distributed.run(algorithm, config, run_dir.RunContext(path, logger), prepared)
+                print(f"mas train: {logger.summary()} -> {path}", file=sys.stderr)
+        return 0
+
+    if on_ray and getattr(args, "supervise", False):  # the command: Ray may take the driver's process down
+        from trainers.distributed.supervise import supervised
+
+        return supervised(lambda attempt: reported(train, attempt), attempts=options.max_restarts, run_dir=path,
+                          joined=bool(options.address))
+    return train(0)
 
 
 def cmd_watch(args: argparse.Namespace) -> int:
@@ -151,16 +163,27 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: list[str] | None = None) -> None:
-    args = build_parser().parse_args(argv)
+def reported(handler: Callable, *args) -> int:
+    """``handler(*args)``'s exit status, a user's mistake or a run that cannot go on as its one line."""
     try:
-        code = args.handler(args)
+        return handler(*args)
     except ConfigError as err:
         print(f"error: {err}", file=sys.stderr)
-        code = 2
+        return 2
+    except RunError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("mas: interrupted", file=sys.stderr)
-        code = 130
+        return 130
+
+
+def main(argv: list[str] | None = None) -> None:
+    """``mas ARGV``; as the command itself (``argv`` None), a Ray run's driver is supervised
+    (:mod:`trainers.distributed.supervise`)."""
+    args = build_parser().parse_args(argv)
+    args.supervise = argv is None
+    code = reported(args.handler, args)
     if code:
         raise SystemExit(code)
 

@@ -15,7 +15,10 @@ good checkpoint. Payload (a plain dict, ``format: mas-checkpoint``, ``version: 1
   None for modular);
 - ``metrics_offset``: byte size of ``metrics.jsonl`` after trial ``trials - 1`` (resume truncates to it,
   so every trial appears exactly once), ``logger``: outcome counts and the success window;
-- ``config``: the resolved config (YAML text), ``options``: the distributed options, ``mode``.
+- ``config``: the resolved config (YAML text), ``options``: the distributed options, ``mode``;
+- ``schedule``: on Ray, ``{"batch", "lag", "batches"}`` (the schedule and the index of the next batch),
+  ``published``: ``[[version, snapshot], ...]``, the master versions the next batches are played on
+  (plain ``export()`` snapshots); both None in process, absent in checkpoints made before them.
 """
 
 from __future__ import annotations

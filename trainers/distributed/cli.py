@@ -1,10 +1,14 @@
 """``mas train`` plumbing of the runner: the placement flags and ``--resume``.
 
 ``add_arguments(parser)`` adds ``--workers/--address/--resume/--batch/--max-staleness/--checkpoint-every/
---max-restarts`` to the ``train`` sub-parser. With no flag a run goes where its algorithm says
-(``default_workers``: an embedded local Ray with one worker per core of this machine, or in this process
-for one that learns nothing); ``--workers 0`` keeps it in this process without Ray (checkpoints and
-``--resume`` included); ``--address`` joins a cluster.
+--max-restarts/--dashboard`` to the ``train`` sub-parser. With no flag a run goes where its algorithm
+says (``default_workers``: an embedded local Ray with one worker per core of this machine, or in this
+process for one that learns nothing); ``--workers 0`` keeps it in this process without Ray (checkpoints
+and ``--resume`` included); ``--address`` joins a cluster.
+
+:func:`placement` works out the run's options; :func:`prepare` starts (or joins) Ray in the background
+when the run uses it, so that Ray's start overlaps the driver's own (TensorBoard's import, the
+algorithm's setup); :func:`run` trains.
 """
 
 from __future__ import annotations
@@ -37,7 +41,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="trials between checkpoints (default 100 per worker, 100 with --workers 0; 0: only the "
                         "final one)")
     p.add_argument("--max-restarts", type=nonneg_int, metavar="R",
-                   help="restarts of a dead Ray worker before the run fails (3)")
+                   help="restarts of a dead Ray worker, and of the embedded Ray after its node died, before the "
+                        "run stops (3)")
+    p.add_argument("--dashboard", action="store_true", default=None,
+                   help="start the embedded Ray with its dashboard (http://127.0.0.1:8265; needs ray[default]); "
+                        "off by default: the dashboard's processes cost a short run's cores")
 
 
 def options_from_args(args: argparse.Namespace, saved: dict | None = None) -> Options:
@@ -46,7 +54,7 @@ def options_from_args(args: argparse.Namespace, saved: dict | None = None) -> Op
     saved = saved or {}
     given = {"workers": args.workers, "address": args.address, "batch": args.batch,
              "max_staleness": args.max_staleness, "checkpoint_every": args.checkpoint_every,
-             "max_restarts": args.max_restarts}
+             "max_restarts": args.max_restarts, "dashboard": args.dashboard}
     names = {f.name for f in fields(Options)}
     values = {k: v for k, v in saved.items() if k in names}
     values.update({k: v for k, v in given.items() if v is not None})
@@ -68,9 +76,43 @@ def resume_config(args: argparse.Namespace):
     return config
 
 
-def run(algorithm, config, ctx, args: argparse.Namespace) -> dict:
-    state = latest_checkpoint(ctx.run_dir) if args.resume is not None else None
-    summary = train(algorithm, config, ctx, options_from_args(args, state["options"] if state else None))
+class Prepared:
+    """A run's options and the Ray being started for it (None: the run stays in this process)."""
+
+    def __init__(self, options: Options, starting=None):
+        self.options, self.starting = options, starting
+
+    def __enter__(self) -> Prepared:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.starting is not None:  # the run never got to take it over (it failed before)
+            self.starting.close()
+            self.starting = None
+
+
+def placement(algorithm, args: argparse.Namespace, run_dir: Path) -> tuple[Options, bool]:
+    """The run's options (a resumed run's own, but for the flags given) and whether it plays on Ray."""
+    state = latest_checkpoint(run_dir) if args.resume is not None else None
+    options = options_from_args(args, state["options"] if state else None)
+    workers = options.workers if options.workers is not None else algorithm.default_workers
+    return options, workers != 0
+
+
+def prepare(options: Options, on_ray: bool) -> Prepared:
+    """Ray started (or joined) in the background when the run plays on it."""
+    if not on_ray:
+        return Prepared(options)
+    from trainers.distributed.ray_pool import start_in_background
+
+    return Prepared(options, start_in_background(options))
+
+
+def run(algorithm, config, ctx, prepared: Prepared) -> dict:
+    starting, prepared.starting = prepared.starting, None   # the run owns it now (and shuts it down)
+    summary = train(algorithm, config, ctx, prepared.options, starting=starting)
     restarts = f", {summary['restarts']} worker restarts" if summary["mode"] == "ray" else ""
+    if summary.get("ray_restarts"):
+        restarts += f", the embedded Ray started again {summary['ray_restarts']} times"
     print(f"mas train: {summary['mode']}, {summary['workers']} workers{restarts}", file=sys.stderr)
     return summary

@@ -26,7 +26,7 @@ CHECKPOINT_TRIALS = 100  # default trials between checkpoints, per worker
 
 @dataclass
 class Options:
-    """``mas train --workers/--address/--batch/--max-staleness/--checkpoint-every/--max-restarts``."""
+    """``mas train --workers/--address/--batch/--max-staleness/--checkpoint-every/--max-restarts/--dashboard``."""
 
     workers: Optional[int] = None        # 0: in the driver, no Ray; None: the algorithm's default
     address: Optional[str] = None        # None: embedded local Ray; "auto" | "HOST:PORT": join a cluster
@@ -37,7 +37,8 @@ class Options:
     # workers (a checkpoint does not change the run)
     checkpoint_every: Optional[int] = None
     keep: int = 2                        # checkpoints kept
-    max_restarts: int = 3                # restarts per worker before the run fails
+    max_restarts: int = 3                # restarts per worker (and of the embedded Ray) before the run stops
+    dashboard: bool = False              # the embedded Ray with its dashboard (needs ray[default])
 
     def __post_init__(self):
         if self.workers is not None and self.workers < 0:
