@@ -29,8 +29,16 @@ the driver's serial work (its loop minus the time blocked in ``ray.wait``), spli
 8..256 workers and batch sizes 1..128 from those costs, with the model printed and the staleness each
 batch size implies.
 
-Run: ``python benchmarks/scaling.py [--trials 640] [--batch 32] [--rounds 3] [--config C ...]`` (or
-``mas bench scaling ...``). The gate's behaviour modules come from its pretrain cache (``runs/cache``
+First, and what a user sees (``--view outside``): ``mas train CONFIG`` run as a subprocess in process
+(``--workers 0``), on its defaults and with ``--workers 2``, interleaved in rounds; each run's wall time
+(interpreter start, imports, Ray's start and shutdown included), the trials/s read off ``metrics.jsonl``
+between 20 % and 80 % of the run as it is written, and the CPU seconds of its whole process tree (Ray's
+processes included); ratios against the in-process run of the same round, median over rounds
+(``benchmarks/_outside.py``). The runner's own figures below (``--view inside``) exclude start-up and
+read a steady-state window, so they are higher than what a user sees.
+
+Run: ``python benchmarks/scaling.py [--view outside|inside|both] [--trials 640] [--batch 32] [--rounds 3]
+[--config C ...] [--outside-trials N ...]`` (or ``mas bench scaling ...``). The gate's behaviour modules come from its pretrain cache (``runs/cache``
 under the checkout; pretrained there first if missing, which takes minutes).
 The modes run in interleaved rounds and the best round of each counts.
 Colleagues' jobs share the cores: the 1-minute load average before and after is printed; compare
@@ -49,6 +57,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+import _outside  # noqa: E402  (benchmarks/_outside.py: `mas train` timed from outside)
 
 CONFIGS = [ROOT / "configs" / "pass3on1_multi_schedule.yaml", ROOT / "configs" / "offense5on4.yaml"]
 
@@ -184,6 +195,17 @@ def steady_fps(out: dict) -> float:
         return sum(out["frames"]) / out["total_s"]
     first, seconds = _steady_window(out)
     return sum(out["frames"][first:]) / seconds
+
+
+OUTSIDE_TRIALS = {"pass3on1_multi_schedule.yaml": 750, "offense5on4.yaml": 4000}
+OUTSIDE_MODES = {"in_process": ["--workers", "0"], "default": [], "workers_2": ["--workers", "2"]}
+
+
+def outside_view(config_path: Path, trials: int, rounds: int) -> dict:
+    """``mas train CONFIG`` as a user runs it, in process, on its defaults and on 2 workers (TensorBoard
+    as configured; the gate's module cache of this checkout)."""
+    sets = [f"algo.pretrain.cache={ROOT / 'runs' / 'cache'}"] if "offense5on4" in config_path.name else []
+    return _outside.compare(config_path, trials, OUTSIDE_MODES, rounds, sets=sets)
 
 
 def call_overhead(config_path: Path, n: int = 300) -> float:
@@ -340,11 +362,29 @@ def main(argv=None) -> dict:
                     help="experiment config (repeatable; default: the Fig. 7 multi-module and the 5-on-4 gate)")
     ap.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
     ap.add_argument("--replica", type=Path, metavar="C", help=argparse.SUPPRESS)  # two_processes' children
+    ap.add_argument("--view", choices=["outside", "inside", "both"], default="both",
+                    help="outside: `mas train` as a user runs it (subprocess wall time, trials/s read off "
+                    "metrics.jsonl between 20 and 80 %% of the run; in process against 2 workers, interleaved); "
+                    "inside: the runner's steady state and costs, with the projection (default: both)")
+    ap.add_argument("--outside-trials", type=int, action="append", metavar="N",
+                    help="trials of each outside run, per config in order (default: the Fig. 7 config's own "
+                    "750, 4000 for the 5-on-4 gate)")
     args = ap.parse_args(argv)
     if args.replica is not None:
         out = train_in_process(args.replica.resolve(), args.trials, args.batch)
         print(json.dumps({"span": out["span"], "frames": out["frames"]}))
         return out
+    configs = [Path(c).resolve() for c in (args.config or CONFIGS)]
+    outside = []
+    if args.view in ("outside", "both"):
+        outside = [outside_view(c, n, args.rounds) for c, n in
+                   zip(configs, args.outside_trials or [OUTSIDE_TRIALS.get(c.name, 1000) for c in configs])]
+        for r in outside:
+            print(_outside.summary(r))
+    if args.view == "outside":
+        if args.json:
+            Path(args.json).write_text(json.dumps({"outside": outside}, indent=2))
+        return {"outside": outside}
 
     import ray
 
@@ -353,12 +393,14 @@ def main(argv=None) -> dict:
     load_before = os.getloadavg()[0]
     ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False, runtime_env=runtime_env())
     try:
-        results = [measure(Path(c).resolve(), args) for c in (args.config or CONFIGS)]
+        results = [measure(c, args) for c in configs]
     finally:
         ray.shutdown()
     out = {"load_avg_1min": [round(load_before, 2), round(os.getloadavg()[0], 2)], "results": results,
-           "projection_model": efficiency.__doc__.replace("\n    ", " ")}
+           "projection_model": efficiency.__doc__.replace("\n    ", " "), "outside": outside}
     print(json.dumps(out, indent=2))
+    for r in outside:
+        print(_outside.summary(r))
     for r in results:
         print(summary(r))
     if args.json:

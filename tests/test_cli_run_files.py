@@ -74,3 +74,16 @@ def test_resume_of_a_finished_run_touches_nothing(gate_run, tmp_path):
     assert out.stdout.strip().splitlines()[-1] == "no ray"
     assert files(gate_run) == before
     assert list(tmp_path.iterdir()) == []   # nor anything where it ran (no runs/, no gif)
+
+
+def test_the_scaling_benchmark_times_mas_train_from_outside():
+    """benchmarks/_outside.py: a `mas train` subprocess, its metrics.jsonl watched as it is written."""
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    import _outside
+
+    out = _outside.compare(Path(ROOT / "configs" / "pass3on1_random.yaml"), 30, {"in": ["--workers", "0"]}, 1,
+                           sets=["logging.tensorboard=false"])
+    mode = out["modes"]["in"]
+    assert mode["wall_s_median"] > 0 and mode["trials_per_s_20_80_median"] > 0 and mode["cpu_s_median"] > 0
+    assert mode["wall_vs_baseline"] == 1.0 and "in-process, 0 workers" in mode["placement"]
+    assert _outside.rate([(0.0, 0), (1.0, 2), (2.0, 8), (3.0, 10)], 10) == 6.0   # trials 2 -> 8 from 1 s to 2 s

@@ -33,8 +33,8 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def _start(args: list[str], log: Path) -> subprocess.Popen:
-    return subprocess.Popen([RAY, "start", *args, "--num-cpus=1", "--node-ip-address=127.0.0.1",
+def _start(args: list[str], log: Path, cpus: int = 1) -> subprocess.Popen:
+    return subprocess.Popen([RAY, "start", *args, f"--num-cpus={cpus}", "--node-ip-address=127.0.0.1",
                              "--disable-usage-stats", "--block"], stdout=log.open("w"), stderr=subprocess.STDOUT,
                             env=ENV, start_new_session=True)
 
@@ -91,6 +91,64 @@ def test_two_node_loopback_cluster_trains_through_address(tmp_path):
         assert (run / "tables.mas").is_file()
     finally:
         for proc in reversed(nodes):
+            _stop(proc)
+        _forget_cluster(port)
+        shutil.rmtree(temp, ignore_errors=True)
+
+
+def test_cluster_that_loses_its_workers_checkpoints_and_says_how_to_resume(tmp_path):
+    """Joined with --address, the node of both workers dies: the driver cannot restart a cluster, so it
+    checkpoints what it merged and exits 1 with one line naming `mas train --resume`; with the node back,
+    the resumed run ends as an uninterrupted one on the same schedule."""
+    if not Path(RAY).exists():
+        pytest.skip("no `ray` command")
+    port = _free_port()
+    temp = tempfile.mkdtemp(prefix="mray")
+    nodes: dict[str, subprocess.Popen] = {}
+    sets = sum((["--set", s] for s in ["trials=40", *TINY]), [])
+    flags = ["--workers", "2", "--batch", "2", "--max-staleness", "2", "--checkpoint-every", "8"]
+
+    def mas(*argv: str, address: bool = True) -> subprocess.Popen:
+        where = ["--address", f"127.0.0.1:{port}"] if address else []
+        return subprocess.Popen([sys.executable, "-m", "trainers.cli", "train", *argv, *where], cwd=ROOT, env=ENV,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+
+    try:
+        nodes["head"] = _start(["--head", f"--port={port}", "--include-dashboard=false", f"--temp-dir={temp}"],
+                               tmp_path / "head.log", cpus=0)
+        _wait_up(nodes["head"], tmp_path / "head.log")
+        nodes["node2"] = _start([f"--address=127.0.0.1:{port}"], tmp_path / "node2.log", cpus=2)
+        _wait_up(nodes["node2"], tmp_path / "node2.log")
+        run = tmp_path / "run"
+        child = mas(CFG, "--run-dir", str(run), *flags, *sets)
+        metrics = run / "metrics.jsonl"
+        deadline = time.monotonic() + 120
+        while not (metrics.exists() and len(metrics.read_text().splitlines()) >= 12):
+            assert child.poll() is None and time.monotonic() < deadline, child.stderr.read()[-3000:]
+            time.sleep(0.02)
+        _stop(nodes.pop("node2"))   # both workers' node, SIGKILLed
+        _, err = child.communicate(timeout=240)
+        assert child.returncode == 1, err[-3000:]
+        last = err.strip().splitlines()[-1]
+        assert last.startswith("error: ") and f"mas train --resume {run}" in last and "Traceback" not in err, err
+        from trainers.distributed import checkpoint as ckpt
+
+        assert ckpt.latest_checkpoint(run)["trials"] >= 8
+        nodes["node2"] = _start([f"--address=127.0.0.1:{port}"], tmp_path / "node2b.log", cpus=2)
+        _wait_up(nodes["node2"], tmp_path / "node2b.log")
+        resumed = mas("--resume", str(run))
+        _, err = resumed.communicate(timeout=240)
+        assert resumed.returncode == 0, err[-3000:]
+        calm = tmp_path / "calm"
+        undisturbed = mas(CFG, "--run-dir", str(calm), *flags, *sets)
+        _, err = undisturbed.communicate(timeout=240)
+        assert undisturbed.returncode == 0, err[-3000:]
+        from tests.test_distributed import records
+
+        assert [r["trial"] for r in records(run)] == list(range(40))
+        assert records(run) == records(calm)
+    finally:
+        for proc in reversed(list(nodes.values())):
             _stop(proc)
         _forget_cluster(port)
         shutil.rmtree(temp, ignore_errors=True)

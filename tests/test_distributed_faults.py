@@ -163,3 +163,26 @@ def test_a_worker_that_cannot_be_constructed_stops_the_run_in_one_line(tmp_path,
     else:
         assert exc.value.code == 1 and "RuntimeError: no player today" in last, last
     assert not any("died" in line for line in err)   # no restart loop
+
+
+def test_ray_run_resumed_from_a_mid_run_checkpoint_is_the_uninterrupted_run(tmp_path, calm):
+    """A checkpoint holds the schedule's position and the versions the next batches play on (lag 1 here:
+    batch j plays on the master of batches < j - 1), so resuming from it gives the same run."""
+    import mas
+    from trainers.distributed import checkpoint as ckpt
+
+    run = tmp_path / "run"
+    options = Options(workers=2, batch=2, max_staleness=2, checkpoint_every=10)
+    train(run, 40, options)
+    tables = mas.load(run / "tables.mas")
+    for newest in ckpt.list_checkpoints(run):   # back to trial 30: as if it died after merging trial 31
+        if newest.name != "ckpt-000000030.mas":
+            newest.unlink()
+    (run / "tables.mas").unlink()
+    state = ckpt.latest_checkpoint(run)
+    assert state["schedule"] == {"batch": 2, "lag": 1, "batches": 15} and [v for v, _ in state["published"]] == [14, 15]
+    main(["train", "--resume", str(run)])   # its workers, batch and staleness from the checkpoint
+    assert records(run) == calm
+    from tests.test_distributed import same
+
+    assert same(mas.load(run / "tables.mas"), tables)
