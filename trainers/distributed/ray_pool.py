@@ -223,10 +223,11 @@ class RayPool:
                 raise WorkersLost("the Ray node died while the workers were starting")
 
     def _node_lost(self) -> bool:
-        """Whether the node our workers need is gone: the embedded Ray's one node, or every node of the
-        cluster (or its head: the cluster cannot be asked)."""
+        """Whether the nodes our workers need are gone: the embedded Ray's one node, or every node of the
+        cluster with a CPU (or its head: the cluster cannot be asked)."""
         try:
-            return not any(node.get("Alive") for node in self._ray.nodes())
+            return not any(node.get("Alive") and node.get("Resources", {}).get("CPU", 0) > 0
+                           for node in self._ray.nodes())
         except Exception:  # noqa: BLE001 - the GCS itself is gone
             return True
 
