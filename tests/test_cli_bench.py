@@ -205,3 +205,12 @@ def test_gate_bounds_world_view_is_the_scene_in_the_passers_frame():
     np.testing.assert_allclose(rows[:, 3:], 0, atol=1e-9)        # nothing moves before the first step
     np.testing.assert_allclose(w[60:], passer, atol=1e-9)
     env.close()
+
+
+def test_logging_speed_times_the_users_command_both_ways(capsys):
+    """A tiny run of each variant (the 3-on-1 case: no pretraining) prints the shares it measured."""
+    main(["bench", "logging_speed", "--only", "pass3on1_multi_schedule", "--pass-trials", "2", "--repeats", "1"])
+    out = capsys.readouterr().out
+    assert "pass3on1_multi_schedule" in out and "trials=2" in out
+    for clock in ("wall", "cpu"):
+        assert re.search(rf"{clock}: logging share \(t_default - t_off\) / t_default median +-?[0-9.]+%", out)
