@@ -4,17 +4,25 @@ A run folder ``<logging.root>/<game>__<experiment>__<seed>__<YYYYmmdd-HHMMSS>`` 
 
 - ``config.yaml``: the resolved config (``mas train`` reads it back as it is);
 - ``metrics.jsonl``: one JSON object per finished trial, appended and flushed as the trial finishes;
-- ``events.out.tfevents.*``: TensorBoard scalars, tags namespaced ``train/``, ``eval/``, ``perf/``.
+- ``events.out.tfevents.*``: TensorBoard scalars and images, tags namespaced ``train/``, ``eval/``, ``perf/``.
 """
 
 from __future__ import annotations
 
+import io
+import itertools
 import json
 import numbers
+import os
+import socket
+import threading
 import time
 from collections import Counter, deque
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from trainers.config import ConfigError, ExperimentConfig, dump_config
 
@@ -63,10 +71,15 @@ class MetricsLogger:
     become ``train/<field>`` scalars at step ``record["trial"]``, ``wall_s`` becomes ``perf/wall_s``,
     plus ``train/{success,failure,draw}_rate_50`` (fraction over the last min(50, trials so far)
     trials) and ``perf/episodes_per_s``.
+
+    Scalars logged one after another at one step (a trial's, then its trial log's) are one event, a
+    ``Summary`` with a value per tag: TensorBoard reads it as one event per scalar, at a fraction of the
+    cost. The event file is flushed every ``flush_secs`` seconds and by ``flush()``, so a run that dies
+    loses only its last moments; ``close`` writes and flushes everything.
     """
 
     def __init__(self, run_dir: str | Path, *, tensorboard: bool = True, log_every: int = 1,
-                 window: int = 50):
+                 window: int = 50, flush_secs: float = 2.0):
         self.run_dir = Path(run_dir)
         self.log_every = log_every
         self.counts: Counter[str] = Counter()
@@ -74,11 +87,10 @@ class MetricsLogger:
         self._recent: deque[str] = deque(maxlen=window)
         self._window = window
         self._file = open(self.run_dir / "metrics.jsonl", "a", encoding="utf-8")
-        self._writer = None
-        if tensorboard:
-            from torch.utils.tensorboard import SummaryWriter  # lazy: torch is slow to import
-
-            self._writer = SummaryWriter(log_dir=str(self.run_dir))
+        self._events = _EventFile(self.run_dir, flush_secs) if tensorboard else None
+        self._step: int | None = None   # the step of the scalars in _values, not yet an event
+        self._wall = 0.0
+        self._values: list = []
         self._start = time.perf_counter()
 
     def write(self, record: dict[str, Any], flush: bool = True) -> None:
@@ -101,12 +113,16 @@ class MetricsLogger:
             self.scalar("perf/episodes_per_s", self.episodes_per_s(), step)
 
     def flush(self) -> None:
+        """``metrics.jsonl`` and the event file (the scalars logged so far included) to the OS."""
         self._file.flush()
+        if self._events is not None:
+            self._emit_scalars()
+            self._events.flush()
 
     @property
     def takes_scalars(self) -> bool:
         """Whether ``scalar`` records anything (TensorBoard on; a logger that keeps them elsewhere says so)."""
-        return self._writer is not None
+        return self._events is not None
 
     @property
     def scalars_due(self) -> bool:
@@ -118,15 +134,44 @@ class MetricsLogger:
         """One TensorBoard scalar; ``tag`` must start with train/, eval/ or perf/."""
         if not tag.startswith(TAG_PREFIXES):
             raise ValueError(f"tag {tag!r} must start with one of {TAG_PREFIXES}")
-        if self._writer is not None:
-            self._writer.add_scalar(tag, float(value), step)
+        if self._events is not None:
+            if step != self._step:
+                self._emit_scalars()
+                self._step, self._wall = step, time.time()
+            self._values.append(self._events.Value(tag=tag, simple_value=float(value)))
 
     def image(self, tag: str, image, step: int) -> None:
         """One TensorBoard image (uint8 H×W×3); ``tag`` must start with train/, eval/ or perf/."""
         if not tag.startswith(TAG_PREFIXES):
             raise ValueError(f"tag {tag!r} must start with one of {TAG_PREFIXES}")
-        if self._writer is not None:
-            self._writer.add_image(tag, image, step, dataformats="HWC")
+        if self._events is not None:
+            self._emit_scalars()
+            self._events.image(tag, image, step)
+
+    def hparams(self, params: dict[str, Any], metrics: dict[str, float], step: int = 0) -> None:
+        """This run's config values against its results, for TensorBoard's HPARAMS view (a run folder is one
+        session): ``params`` (name -> bool, int, float or str) as the session's values and the experiment's
+        columns, ``metrics`` (tag -> value) as its metrics, each also a scalar at ``step``."""
+        for tag in metrics:
+            if not tag.startswith(TAG_PREFIXES):
+                raise ValueError(f"metric tag {tag!r} must start with one of {TAG_PREFIXES}")
+        if self._events is None:
+            return
+        from tensorboard.plugins.hparams import summary_v2 as hp
+
+        experiment = hp.hparams_config_pb([hp.HParam(name) for name in params], [hp.Metric(tag) for tag in metrics])
+        session = hp.hparams_pb(dict(params))
+        self._emit_scalars()
+        self._events.summary(step, experiment.value)
+        self._events.summary(step, session.value)
+        for tag, value in metrics.items():
+            self.scalar(tag, value, step)
+
+    def _emit_scalars(self) -> None:
+        if self._values:
+            values, self._values = self._values, []
+            self._events.summary(self._step, values, self._wall)
+        self._step = None
 
     def recent_rate(self, outcome: str = "success") -> float:
         """Fraction of ``outcome`` over the last min(window, trials so far) trials."""
@@ -142,15 +187,108 @@ class MetricsLogger:
     def close(self) -> None:
         if not self._file.closed:
             self._file.close()
-        if self._writer is not None:
-            self._writer.close()
-            self._writer = None
+        events = self._events
+        if events is not None:
+            try:
+                self._emit_scalars()
+            finally:
+                self._events = None
+                events.close()
 
     def __enter__(self) -> MetricsLogger:
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+_EVENT_FILES = itertools.count()  # a process's event files in one second of one folder get their own names
+
+
+class _EventFile:
+    """One TensorBoard event file, written in the logging thread: tensorboard's ``Event`` protos framed by its
+    ``RecordWriter`` (length and masked CRC32Cs), the file named and begun (``file_version``) as its
+    ``EventFileWriter`` does. (That one hands each event to a thread which computes the CRCs in Python:
+    the same work, plus a hand-off of the GIL per event.) PNGs are encoded on a thread of their own
+    (Pillow lets go of the GIL while it filters and compresses) and written, in order, once done. A thread
+    flushes the file to the OS every ``flush_secs``."""
+
+    def __init__(self, folder: Path, flush_secs: float):
+        from tensorboard.compat.proto.event_pb2 import Event
+        from tensorboard.compat.proto.summary_pb2 import Summary
+        from tensorboard.summary.writer.record_writer import RecordWriter
+
+        self._Event, self._Summary, self.Value = Event, Summary, Summary.Value
+        name = f"{int(time.time()):010d}.{socket.gethostname()}.{os.getpid()}.{next(_EVENT_FILES)}"
+        self._file = open(folder / f"events.out.tfevents.{name}", "wb")
+        self._records = RecordWriter(self._file)
+        self._images: deque[Future] = deque()  # serialized image events, in the order logged
+        self._encoder: ThreadPoolExecutor | None = None
+        self._write(Event(wall_time=time.time(), file_version="brain.Event:2").SerializeToString())
+        self.flush()
+        self._closing = threading.Event()
+        self._flusher = threading.Thread(target=self._flush_every, args=(flush_secs,), name="event-file-flush",
+                                         daemon=True)
+        self._flusher.start()
+
+    def summary(self, step: int, values, wall: float | None = None) -> None:
+        event = self._Event(wall_time=time.time() if wall is None else wall, step=step,
+                            summary=self._Summary(value=values))
+        self._write(event.SerializeToString())
+
+    def image(self, tag: str, image, step: int) -> None:
+        pixels = np.array(image)  # a copy: the caller may draw the next picture into its array
+        if pixels.ndim != 3 or pixels.shape[2] not in (1, 3, 4):
+            raise ValueError(f"image {tag!r}: H×W×C with 1, 3 or 4 channels expected, got shape {pixels.shape}")
+        if self._encoder is None:
+            self._encoder = ThreadPoolExecutor(max_workers=1, thread_name_prefix="png")
+        self._images.append(self._encoder.submit(self._image_event, tag, pixels, step, time.time()))
+
+    def _image_event(self, tag: str, pixels: np.ndarray, step: int, wall: float) -> bytes:
+        value = _image_value(self._Summary, tag, pixels)
+        return self._Event(wall_time=wall, step=step, summary=self._Summary(value=[value])).SerializeToString()
+
+    def _write(self, data: bytes) -> None:
+        self._write_images()
+        self._records.write(data)
+
+    def _write_images(self, wait: bool = False) -> None:
+        while self._images and (wait or self._images[0].done()):
+            self._records.write(self._images.popleft().result())
+
+    def flush(self) -> None:
+        self._write_images()
+        self._file.flush()
+
+    def _flush_every(self, seconds: float) -> None:
+        while not self._closing.wait(seconds):
+            self._file.flush()  # the buffered file takes a lock: a record is never split
+
+    def close(self) -> None:
+        try:
+            self._write_images(wait=True)
+        finally:
+            self._closing.set()
+            self._flusher.join()
+            if self._encoder is not None:
+                self._encoder.shutdown(wait=True, cancel_futures=True)
+            self._file.close()
+
+
+def _image_value(Summary, tag: str, pixels: np.ndarray):
+    """A ``Summary.Value`` holding ``pixels`` (H×W×C) as a PNG, the picture ``SummaryWriter.add_image`` makes
+    of them (``dataformats="HWC"``: uint8 as they are, any other dtype scaled by 255; one channel as grey RGB)."""
+    from PIL import Image
+
+    if pixels.dtype != np.uint8:
+        pixels = (pixels.astype(np.float32) * 255).clip(0, 255).astype(np.uint8)
+    if pixels.shape[2] == 1:
+        pixels = np.repeat(pixels, 3, axis=2)
+    height, width, channels = pixels.shape
+    png = io.BytesIO()
+    Image.fromarray(pixels).save(png, format="PNG")
+    return Summary.Value(tag=tag, image=Summary.Image(height=height, width=width, colorspace=channels,
+                                                      encoded_image_string=png.getvalue()))
 
 
 def _check_record(record: dict[str, Any]) -> None:
