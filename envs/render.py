@@ -32,6 +32,7 @@ class FieldRenderer:
         pygame.display.init() if human else None
         self.surface = pygame.display.set_mode((w, h)) if human else pygame.Surface((w, h))
         self._background = self._draw_field(pygame.Surface((w, h)))
+        self._font = None
 
     def _px(self, x: float, y: float) -> tuple[int, int]:
         f, s = self.field, self.scale
@@ -66,13 +67,16 @@ class FieldRenderer:
             pg.draw.line(surf, (0, 0, 0), c, tip, 3)
         pg.draw.circle(surf, BALL, self._px(*ball), max(2, int(ball_radius * s)))
         if caption:
-            pg.font.init()
-            font = pg.font.Font(None, 24)
-            surf.blit(font.render(caption, True, LINE), (8, 6))
+            if self._font is None:  # once: a new Font loads the file and has no glyphs cached
+                pg.font.init()
+                self._font = pg.font.Font(None, 24)
+            surf.blit(self._font.render(caption, True, LINE), (8, 6))
         if self.human:
             pg.event.pump()
             pg.display.flip()
-        return np.ascontiguousarray(np.transpose(pg.surfarray.array3d(surf), (1, 0, 2)), dtype=np.uint8)
+        # pygame's row-major bytes: surfarray's copy is column-major, and made row-major it was a second, slow copy
+        rgb = np.frombuffer(pg.image.tobytes(surf, "RGB"), np.uint8).reshape(surf.get_height(), surf.get_width(), 3)
+        return rgb.copy()  # writable, as before
 
     def close(self) -> None:
         if self.human:

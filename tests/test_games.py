@@ -91,6 +91,23 @@ def test_rgb_array_render_is_uint8_top_view(name):
 
 
 @pytest.mark.parametrize("name", GAME_NAMES)
+def test_rgb_array_frame_is_the_drawn_surface_and_the_callers(name):
+    """The frame is the renderer's surface, row by row (pygame's surfarray reads it column by column), and the
+    caller's to change without touching the next frame."""
+    import pygame
+
+    env = envs.make(name, render_mode="rgb_array")
+    env.reset(seed=3)
+    first = env.render()
+    assert np.array_equal(first, pygame.surfarray.array3d(env._renderer.surface).transpose(1, 0, 2))
+    env.step({a: 0 for a in env.agents})
+    second = env.render()
+    assert np.array_equal(second, pygame.surfarray.array3d(env._renderer.surface).transpose(1, 0, 2))
+    first[:] = 0
+    assert second.any() and first.flags.writeable and first.flags.c_contiguous
+
+
+@pytest.mark.parametrize("name", GAME_NAMES)
 def test_state_is_global_float32(name):
     env = envs.make(name)
     env.reset(seed=3)
