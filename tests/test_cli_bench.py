@@ -72,3 +72,10 @@ def test_learner_speed_replay_refuses_other_decisions():
         learner_speed._train(3, wrap=lambda env: learner_speed._Replay(env, log))
 
 
+def test_logging_speed_times_the_users_command_both_ways(capsys):
+    """A tiny run of each variant (the 3-on-1 case: no pretraining) prints the shares it measured."""
+    main(["bench", "logging_speed", "--only", "pass3on1_multi_schedule", "--pass-trials", "2", "--repeats", "1"])
+    out = capsys.readouterr().out
+    assert "pass3on1_multi_schedule" in out and "trials=2" in out
+    for clock in ("wall", "cpu"):
+        assert re.search(rf"{clock}: logging share \(t_default - t_off\) / t_default median +-?[0-9.]+%", out)
