@@ -150,7 +150,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     from trainers.reproduce import reproduce
 
     reproduce(args.name, args.out, seeds=args.seeds, workers=args.workers, overrides=args.set,
-              eval_trials=args.eval_trials)
+              eval_trials=args.eval_trials, address=args.address, game_version=args.game_version)
     return 0
 
 
@@ -197,9 +197,10 @@ def build_parser() -> argparse.ArgumentParser:
         "(usable with mas eval). fig7: the four 3-on-1 learning curves and the stage-3 module choice against "
         "the interceptor's side; table1: the 1-vs-1 duel and its five rows; fig13 / fig15: the 5-on-4 gate "
         "with / without the receivers' estimators; workers: the Fig. 7 learner on 0, 1, 2 and 4 workers "
-        "against the in-process run. Re-running reuses finished runs."))
-    p.add_argument("name", metavar="NAME", choices=["fig7", "table1", "fig13", "fig15", "workers"],
-                   help="fig7 | table1 | fig13 | fig15 | workers")
+        "against the in-process run; all: every experiment at once on Ray, one report (DIR/report.md, "
+        "DIR/results.json). Re-running reuses finished runs."))
+    p.add_argument("name", metavar="NAME", choices=["all", "fig7", "table1", "fig13", "fig15", "workers"],
+                   help="all (every experiment, one report) | fig7 | table1 | fig13 | fig15 | workers")
     p.add_argument("--out", required=True, metavar="DIR", help="folder of the results and the run folders")
     p.add_argument("--seeds", type=positive_int, default=3, metavar="K", help="seeds per config (3)")
     p.add_argument("--workers", type=positive_int, metavar="N", help="processes (default: os.cpu_count())")
@@ -207,6 +208,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a key of every config run (e.g. trials=60 for a quick check)")
     p.add_argument("--eval-trials", type=positive_int, default=500, metavar="N",
                    help="table1: evaluation trials per row and seed (500)")
+    p.add_argument("--address", metavar="ADDR", help="all: the Ray cluster to run on (default: an embedded local "
+                   "Ray with --workers CPUs)")
+    p.add_argument("--game-version", type=int, choices=(0, 1), metavar="N", help="play version N of the games "
+                   "(default: the configs' own)")
     p.set_defaults(handler=cmd_reproduce)
 
     from trainers.pretrain import add_parser as add_pretrain

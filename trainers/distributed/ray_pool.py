@@ -71,8 +71,9 @@ class _QuietThreadInit(logging.Filter):
         return "SIGTERM handler is not set" not in record.getMessage()
 
 
-def init_ray(options: Options) -> bool:
-    """Connect to (or start) Ray; returns whether this call started it (and must shut it down)."""
+def init_ray(options: Options, cpus: Optional[int] = None) -> bool:
+    """Connect to (or start) Ray; returns whether this call started it (and must shut it down). The
+    embedded Ray gets ``cpus`` CPUs (default: this machine's, at least the workers asked)."""
     import ray
 
     if ray.is_initialized():
@@ -81,7 +82,7 @@ def init_ray(options: Options) -> bool:
         ray.init(address=options.address, runtime_env=runtime_env(), log_to_driver=False)
         return True
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")  # the embedded Ray reports nothing home
-    cpus = max(os.cpu_count() or 1, options.workers or 0)
+    cpus = cpus or max(os.cpu_count() or 1, options.workers or 0)
     quiet = _QuietThreadInit()
     logging.getLogger("ray._private.worker").addFilter(quiet)
     try:

@@ -21,12 +21,18 @@ from pathlib import Path
 
 
 def reproduce(name: str, out: str | Path, *, seeds: int = 3, workers: int | None = None,
-              overrides: list[str] | None = None, eval_trials: int = 500) -> dict:
+              overrides: list[str] | None = None, eval_trials: int = 500, address: str | None = None,
+              game_version: int | None = None) -> dict:
     from trainers.errors import ConfigError
 
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out {out}: exists and is not a folder")
+    if name == "all":
+        from trainers.reproduce import all as everything
+
+        return everything.run(out, seeds=seeds, game_version=game_version, workers=workers, address=address,
+                              eval_trials=eval_trials, overrides=list(overrides or []))
     if name == "fig7":
         from trainers.reproduce import fig7
 
@@ -45,4 +51,4 @@ def reproduce(name: str, out: str | Path, *, seeds: int = 3, workers: int | None
         from trainers.reproduce import workers as invariance
 
         return invariance.run(out, seeds=seeds, overrides=list(overrides or []))
-    raise ConfigError(f"reproduce: unknown experiment {name!r} (fig7 | table1 | fig13 | fig15 | workers)")
+    raise ConfigError(f"reproduce: unknown experiment {name!r} (all | fig7 | table1 | fig13 | fig15 | workers)")

@@ -1,4 +1,8 @@
-"""Shared pieces of ``mas reproduce``: training runs in worker processes, reading metrics back."""
+"""Shared pieces of ``mas reproduce``: training runs in worker processes (or Ray tasks), reading metrics back.
+
+Inside :func:`on_ray` every :func:`run_parallel` sends its jobs to Ray tasks of one CPU each, on the
+embedded local Ray or on a cluster (``mas reproduce all --address``); otherwise to spawned processes.
+"""
 
 from __future__ import annotations
 
@@ -7,6 +11,7 @@ import multiprocessing
 import os
 import sys
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
@@ -56,9 +61,44 @@ def train_one(config_path: str, overrides: list[str], seed: int, run_dir: str) -
     return str(path)
 
 
+_ON_RAY: list[bool] = []
+
+
+@contextmanager
+def on_ray(address: str | None = None, cpus: int | None = None):
+    """Within the block, :func:`run_parallel` runs its jobs as Ray tasks: on the cluster at ``address``,
+    else on an embedded local Ray of ``cpus`` CPUs (default: this machine's), started lean."""
+    import ray
+
+    from trainers.distributed.options import Options
+    from trainers.distributed.ray_pool import init_ray
+
+    started = init_ray(Options(address=address), cpus=cpus)
+    _ON_RAY.append(True)
+    try:
+        yield
+    finally:
+        _ON_RAY.pop()
+        if started:
+            ray.shutdown()
+
+
+def ray_tasks(fn: Callable, jobs: list[tuple]) -> list:
+    """One Ray task of one CPU per job (their ObjectRefs, in the jobs' order)."""
+    import ray
+
+    remote = ray.remote(num_cpus=1, max_retries=2)(fn)
+    return [remote.remote(*job) for job in jobs]
+
+
 def run_parallel(fn: Callable, jobs: Iterable[tuple], workers: int | None) -> list[Any]:
-    """``[fn(*job) for job in jobs]`` on ``workers`` processes (spawned: no inherited torch state)."""
+    """``[fn(*job) for job in jobs]`` on ``workers`` processes (spawned: no inherited torch state), or as
+    Ray tasks inside :func:`on_ray`."""
     jobs = list(jobs)
+    if _ON_RAY:
+        import ray
+
+        return ray.get(ray_tasks(fn, jobs))
     workers = max(1, min(workers or os.cpu_count() or 1, len(jobs)))
     if workers == 1:
         return [fn(*job) for job in jobs]

@@ -72,16 +72,27 @@ def summarize(recs_per_seed: list[list[dict]]) -> dict:
     return out
 
 
-def run(out: Path, *, seeds: int, workers: int | None, overrides: list[str], eval_trials: int = 500,
-        figure: str = "fig13") -> dict:
+def plan(out: Path, *, seeds: int, overrides: list[str], figure: str = "fig13") -> list[tuple]:
+    """The training runs of the figure: ``train_one`` jobs (config, overrides, seed, run folder)."""
+    names = ["estimators"] if figure == "fig13" else ["estimators", "no_estimators"]
+    return [(str(CONFIG_FILES[n]), overrides, seed, str(out / "runs" / f"{n}__seed{seed}"))
+            for n in names for seed in range(seeds)]
+
+
+def pretrain(jobs: list[tuple]) -> None:
+    """Pretrain (or find) the behaviour modules of the jobs' configs once, before the workers start."""
     from trainers.algorithms.gate.behaviours import load_or_pretrain
 
+    for path, overrides in {(job[0], tuple(job[1])): None for job in jobs}:
+        load_or_pretrain(resolve(path, list(overrides), 0))
+
+
+def run(out: Path, *, seeds: int, workers: int | None, overrides: list[str], eval_trials: int = 500,
+        figure: str = "fig13") -> dict:
     out.mkdir(parents=True, exist_ok=True)
     names = ["estimators"] if figure == "fig13" else ["estimators", "no_estimators"]
-    for n in names:  # pretrain (or find) the modules once, before the workers start
-        load_or_pretrain(resolve(CONFIG_FILES[n], overrides, 0))
-    jobs = [(str(CONFIG_FILES[n]), overrides, seed, str(out / "runs" / f"{n}__seed{seed}"))
-            for n in names for seed in range(seeds)]
+    jobs = plan(out, seeds=seeds, overrides=overrides, figure=figure)
+    pretrain(jobs)
     dirs = run_parallel(train_one, jobs, workers)
     evals = run_parallel(_evaluate, [(d, eval_trials, eps) for d in dirs for eps in (0.0, 1.0)], workers)
     results = {"figure": figure, "window": WINDOW, "trials": resolve(CONFIG_FILES[names[0]], overrides, 0).trials,

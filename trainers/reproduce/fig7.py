@@ -132,11 +132,17 @@ def fit_stages(overrides: list[str]) -> list[str]:
     return [*overrides, f"game.options.schedule_stage={first.trials // 3}"]
 
 
-def run(out: Path, *, seeds: int, workers: int | None, overrides: list[str]) -> dict:
+def plan(out: Path, *, seeds: int, overrides: list[str]) -> list[tuple]:
+    """The training runs of the figure: ``train_one`` jobs (config, overrides, seed, run folder)."""
     overrides = fit_stages(overrides)
-    out.mkdir(parents=True, exist_ok=True)
-    jobs = [(str(config_path(n)), overrides, seed, str(out / "runs" / f"{n}__seed{seed}"))
+    return [(str(config_path(n)), overrides, seed, str(out / "runs" / f"{n}__seed{seed}"))
             for n in NAMES for seed in range(seeds)]
+
+
+def run(out: Path, *, seeds: int, workers: int | None, overrides: list[str]) -> dict:
+    jobs = plan(out, seeds=seeds, overrides=overrides)
+    overrides = jobs[0][1]
+    out.mkdir(parents=True, exist_ok=True)
     run_parallel(train_one, jobs, workers)
     first = resolve(config_path(NAMES[0]), overrides, 0)
     stage = int(first.game.options.get("schedule_stage", 250))

@@ -43,10 +43,16 @@ def eval_one(run_dir: str, passer: list[int], interceptor: list[int], trials: in
     return {k: res[k] for k in ("success", "failure", "draw", "trials", "modules", "correspondence", "n_modules")}
 
 
+def plan(out: Path, *, seeds: int, overrides: list[str]) -> list[tuple]:
+    """The training runs of the table: ``train_one`` jobs (config, overrides, seed, run folder)."""
+    return [(str(CONFIG), overrides, seed, str(out / "runs" / f"duel1v1__seed{seed}")) for seed in range(seeds)]
+
+
 def run(out: Path, *, seeds: int, workers: int | None, overrides: list[str], eval_trials: int) -> dict:
     out.mkdir(parents=True, exist_ok=True)
-    run_dirs = [str(out / "runs" / f"duel1v1__seed{seed}") for seed in range(seeds)]
-    run_parallel(train_one, [(str(CONFIG), overrides, seed, d) for seed, d in enumerate(run_dirs)], workers)
+    jobs = plan(out, seeds=seeds, overrides=overrides)
+    run_dirs = [job[3] for job in jobs]
+    run_parallel(train_one, jobs, workers)
     jobs = [(d, p, i, eval_trials, seed) for p, i in ROWS for seed, d in enumerate(run_dirs)]
     evals = run_parallel(eval_one, jobs, workers)
     rows, details = [], {"rows": [], "modules": {}}
