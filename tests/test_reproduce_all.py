@@ -11,7 +11,7 @@ import pytest
 
 from trainers.cli import main
 from trainers.reproduce.claims import CLAIMS, judge, verdict
-from trainers.reproduce.report import BEGIN, END, readme_section, readme_with, render
+from trainers.reproduce.report import BEGIN, END, readme_section, readme_with
 from trainers.reproduce.schema import Results
 
 ROOT = Path(__file__).resolve().parents[1]
