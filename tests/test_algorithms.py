@@ -33,6 +33,8 @@ def smoke_config(name: str, cache: Path):
         "random": ("pass3on1_random.yaml", []),
         "modular": ("pass3on1_multi_schedule.yaml", ["game.options.schedule_stage=3"]),
         "gate": ("offense5on4.yaml", gate),
+        "neural_gate": ("offense5on4_neural.yaml", [*gate, "algo.hidden=[16]", "algo.replay.warmup=8",
+                                                    "algo.replay.batch_size=8", "algo.replay.capacity=200"]),
     }
     if name not in configs and name.startswith("test_"):   # a gate learner a test registered: the gate's
         data = load_config(ROOT / "configs" / "offense5on4.yaml", [*quiet, *gate]).model_dump(mode="json")

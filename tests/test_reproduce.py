@@ -138,3 +138,51 @@ def test_worker_invariance_tolerance():
 
     assert tolerance(0.0, 0.0, 3) == 0.05                      # at least 5 points
     assert abs(tolerance(0.3, 0.4, 4) - 0.5) < 1e-12           # 2 * sqrt((0.09 + 0.16) / 4)
+
+
+def test_neural_game_version_that_is_not_registered_is_refused_in_one_line(tmp_path, capsys):
+    from envs import GAMES
+
+    version = 1
+    if f"offense5on4_v{version}" in GAMES:
+        pytest.skip("the v1 games are registered")
+    with pytest.raises(SystemExit) as exc:
+        main(["reproduce", "neural", "--out", str(tmp_path / "x"), "--game-version", str(version)])
+    err = capsys.readouterr().err.strip()
+    assert exc.value.code == 2 and len(err.splitlines()) == 1
+    assert f"offense5on4_v{version}" in err and "available games: " in err and "offense5on4" in err
+    with pytest.raises(SystemExit) as exc:
+        main(["reproduce", "fig7", "--out", str(tmp_path / "y"), "--game-version", "0"])
+    assert exc.value.code == 2 and "only for reproduce neural" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()
+
+
+def test_neural_ratio_of_trials_to_the_same_success():
+    from trainers.reproduce.compare import trials_to
+    from trainers.reproduce.neural import ratio
+
+    assert trials_to([1.0, 0.5, 0.1, 0.3], 0.2) == 1 and trials_to([1.0, 0.5, 0.1, 0.3], 0.2, window=3) == 4
+    assert trials_to([1.0, 0.5, 0.1, 0.1], 0.2, window=3) is None
+
+    values = {"final_train_success": 0.2, "curve_mean": [0.1] * 99 + [0.2] * 101, "trials": 200}
+    raw = {"curve_mean": [0.1] * 1499 + [0.19] * 501, "trials": 2000}
+    r = ratio({"values": values, "raw": raw}, window=50)   # level 0.18: values at trial 100, raw at 1500
+    assert (r["trials_values"], r["trials_raw"], r["ratio"], r["bound"]) == (100, 1500, 15.0, None)
+    r = ratio({"values": values, "raw": {**raw, "curve_mean": [0.1] * 2000}}, window=50)
+    assert r["trials_raw"] is None and (r["ratio"], r["bound"]) == (20.0, "lower")
+
+
+def test_neural_tiny(tmp_path):
+    pytest.importorskip("torchrl")
+    sets = ["trials=4", "algo.pretrain.trials=40", f"algo.pretrain.cache={tmp_path / 'cache'}", "algo.image_every=0"]
+    main(["reproduce", "neural", "--out", str(tmp_path / "out"), "--seeds", "1", "--raw-factor", "2",
+          "--eval-trials", "2", *QUICK, *sum((["--set", s] for s in sets), [])])
+    summary = json.loads((tmp_path / "out" / "neural.json").read_text())
+    assert summary["budget"] == 4 and set(summary["greedy"]) == {"tabular", "values", "raw"}
+    assert set(summary["baselines"]) == {"always dribble-shoot", "random"}
+    runs = {p.name: len((p / "metrics.jsonl").read_text().splitlines()) for p in (tmp_path / "out" / "runs").iterdir()}
+    assert runs == {"raw__offense5on4__seed0": 8, "values__offense5on4__seed0": 4, "tabular__offense5on4__seed0": 4}
+    for name in ("compare.png", "compare.md", "compare.json", "neural.md"):
+        assert (tmp_path / "out" / name).stat().st_size > 0
+    md = (tmp_path / "out" / "neural.md").read_text()
+    assert "| always dribble-shoot |" in md and ("x (the paper: ~33x" in md or "no ratio" in md)

@@ -15,7 +15,8 @@ from trainers.reproduce.report import BEGIN, END, readme_section, readme_with
 from trainers.reproduce.schema import Results
 
 ROOT = Path(__file__).resolve().parents[1]
-TINY = ["--seeds", "2", "--set", "trials=30", "--set", "offense5on4:algo.pretrain.trials=40", "--eval-trials", "4"]
+TINY = ["--seeds", "2", "--set", "trials=30", "--set", "offense5on4:algo.pretrain.trials=40", "--eval-trials", "4",
+        "--raw-factor", "2"]
 
 
 @pytest.fixture(scope="module")
@@ -29,11 +30,12 @@ def test_the_report_of_a_tiny_run_has_every_section_and_a_valid_results_json(tin
     results = json.loads((tiny_report / "results.json").read_text())
     Results.model_validate(results)
     section = results["versions"]["v1"]
-    assert set(section["experiments"]) >= {"fig7", "table1", "fig13", "fig15"}
-    assert {c["experiment"] for c in section["claims"]} >= {"fig7", "table1", "fig13", "fig15"}
-    assert all(len(c["per_seed"]) == 2 for c in section["claims"])
+    assert set(section["experiments"]) == {"fig7", "table1", "fig13", "fig15", "neural"}
+    assert {c["experiment"] for c in section["claims"]} == {"fig7", "table1", "fig13", "fig15", "neural"}
+    assert all(len(c["per_seed"]) == (1 if c["id"] == "neural_ratio" else 2) for c in section["claims"])
     report = (tiny_report / "report.md").read_text()
-    for heading in ("## Claims", "## Fig. 7", "## Table 1", "## Fig. 13", "## Fig. 15", "## Figures"):
+    for heading in ("## Claims", "## Fig. 7", "## Table 1", "## Fig. 13", "## Fig. 15", "## The neural gate",
+                    "## Figures"):
         assert heading in report, heading
     assert "nan" not in report.lower()
     for pngs in section["pngs"].values():

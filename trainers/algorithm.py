@@ -13,7 +13,9 @@ the players, logs every trial, checkpoints and finally saves what was learned. T
 - ``make_env(config, playing=)``: the env of a player, or of the master (which never plays).
 - ``master(config, env, shared)``: the learned state, an object with ``export()`` (a plain picklable
   snapshot: what checkpoints and ``save`` take) and ``load(snapshot)``. ``apply(master, experience)``
-  learns one trial's experience into it; ``apply_batch`` a batch's, in trial order.
+  learns one trial's experience into it; ``apply_batch`` a batch's, in trial order. Either may return
+  the learner's scalars of each trial (``apply``: a dict or None; ``apply_batch``: a list of them, one
+  per trial), which the runner logs as ``train/<key>`` at the trial's step when scalars are due.
 - ``publish(master)``: what players get of a master version (pickled once per version by the runner;
   default ``master.export()``); a player's ``load`` takes it.
 - ``player(config, env, shared)``: plays trials: ``load(published)``, then ``play(env, trial) ->
@@ -105,13 +107,13 @@ class Algorithm(ABC):
         """The learned state (``export()``, ``load(snapshot)``); it never plays."""
 
     @abstractmethod
-    def apply(self, master, experience: Any) -> None:
-        """Learn one trial's experience into ``master``."""
+    def apply(self, master, experience: Any) -> Optional[dict]:
+        """Learn one trial's experience into ``master``; optionally return its learner scalars."""
 
-    def apply_batch(self, master, experiences: list) -> None:
-        """Consecutive trials' experience, in trial order: ``apply`` on each unless an algorithm does better."""
-        for experience in experiences:
-            self.apply(master, experience)
+    def apply_batch(self, master, experiences: list) -> Optional[list]:
+        """Consecutive trials' experience, in trial order: ``apply`` on each unless an algorithm does
+        better; the trials' learner scalars (dicts or None), or None."""
+        return [self.apply(master, experience) for experience in experiences]
 
     def publish(self, master) -> Any:
         """What players load of this master version."""

@@ -1,4 +1,5 @@
-"""The ``mas`` command: ``train``, ``eval``, ``reproduce``, ``pretrain``, ``watch``, ``bench``, ``study``.
+"""The ``mas`` command: ``train``, ``eval``, ``reproduce``, ``compare``, ``pretrain``, ``watch``, ``bench``,
+``study``.
 
 ``main(argv)`` returns on success and raises ``SystemExit(code)`` otherwise. A config problem (unknown
 or ill-typed key, bad game option, unusable ``--run-dir``) prints ``error: <message naming the key>``
@@ -51,6 +52,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             with run_dir.MetricsLogger(path, tensorboard=config.logging.tensorboard,
                                        log_every=config.logging.log_every) as logger:
                 distributed.run(algorithm, config, run_dir.RunContext(path, logger), prepared)
+                run_dir.log_final(logger, config)
         outcomes = [json.loads(line)["outcome"] for line in (path / "metrics.jsonl").read_text().splitlines()]
         print(f"mas train: {closing_line(config, outcomes)} -> {path}", file=sys.stderr)
         return 0
@@ -150,7 +152,16 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     from trainers.reproduce import reproduce
 
     reproduce(args.name, args.out, seeds=args.seeds, workers=args.workers, overrides=args.set,
-              eval_trials=args.eval_trials, address=args.address, game_version=args.game_version)
+              eval_trials=args.eval_trials, address=args.address, game_version=args.game_version,
+              raw_factor=args.raw_factor)
+    return 0
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from trainers.reproduce.compare import compare
+
+    result = compare(args.run_dirs, args.out, eval_trials=args.eval_trials, window=args.window, workers=args.workers)
+    print(f"mas compare: {len(result['groups'])} group(s) of {len(args.run_dirs)} run(s) -> {args.out}", file=sys.stderr)
     return 0
 
 
@@ -190,29 +201,42 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(handler=cmd_eval)
 
     p = sub.add_parser("reproduce", help="reproduce one of the paper's figures or tables "
-                       "(fig7 | table1 | fig13 | fig15), or the worker-count invariance of training (workers)",
+                       "(fig7 | table1 | fig13 | fig15), the tabular gate against the neural gate (neural), the "
+                       "worker-count invariance of training (workers), or all of the paper in one report (all)",
                        description=(
         "Run one of the paper's experiments for K seeds in parallel processes and write into DIR results.json, "
         "PNG plots and a markdown table with the paper's numbers beside ours, plus ordinary run folders "
         "(usable with mas eval). fig7: the four 3-on-1 learning curves and the stage-3 module choice against "
         "the interceptor's side; table1: the 1-vs-1 duel and its five rows; fig13 / fig15: the 5-on-4 gate "
-        "with / without the receivers' estimators; workers: the Fig. 7 learner on 0, 1, 2 and 4 workers "
+        "with / without the receivers' estimators; neural: the tabular gate, the neural gate on the 9 values "
+        "and on the raw observation, and the ratio of their trials to the same success; workers: the Fig. 7 learner on 0, 1, 2 and 4 workers "
         "against the in-process run; all: every experiment at once on Ray, one report (DIR/report.md, "
         "DIR/results.json). Re-running reuses finished runs."))
-    p.add_argument("name", metavar="NAME", choices=["all", "fig7", "table1", "fig13", "fig15", "workers"],
-                   help="all (every experiment, one report) | fig7 | table1 | fig13 | fig15 | workers")
+    p.add_argument("name", metavar="NAME", choices=["all", "fig7", "table1", "fig13", "fig15", "neural", "workers"],
+                   help="all (every experiment, one report) | fig7 | table1 | fig13 | fig15 | neural | workers")
     p.add_argument("--out", required=True, metavar="DIR", help="folder of the results and the run folders")
     p.add_argument("--seeds", type=positive_int, default=3, metavar="K", help="seeds per config (3)")
     p.add_argument("--workers", type=positive_int, metavar="N", help="processes (default: os.cpu_count())")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a key of every config run (e.g. trials=60 for a quick check)")
     p.add_argument("--eval-trials", type=positive_int, default=500, metavar="N",
-                   help="table1: evaluation trials per row and seed (500)")
+                   help="table1: evaluation trials per row and seed; fig13, fig15, neural: per run (500)")
     p.add_argument("--address", metavar="ADDR", help="all: the Ray cluster to run on (default: an embedded local "
                    "Ray with --workers CPUs)")
     p.add_argument("--game-version", type=int, choices=(0, 1), metavar="N", help="play version N of the games "
                    "(default: the configs' own)")
+    p.add_argument("--raw-factor", type=positive_int, default=10, metavar="F",
+                   help="neural, all: the raw-observation learner's trials, F times the tabular gate's (10)")
     p.set_defaults(handler=cmd_reproduce)
+
+    p = sub.add_parser("compare", help="success curves of several runs on the same axes, and a table (PNG, md, JSON)")
+    p.add_argument("run_dirs", metavar="RUN_DIR", nargs="+")
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--eval-trials", type=positive_int, default=500, metavar="N",
+                   help="greedy evaluation trials per run, as mas eval (500)")
+    p.add_argument("--window", type=positive_int, default=100, metavar="W", help="trials of the success curve (100)")
+    p.add_argument("--workers", type=positive_int, metavar="N", help="evaluation processes (default: os.cpu_count())")
+    p.set_defaults(handler=cmd_compare)
 
     from trainers.pretrain import add_parser as add_pretrain
 

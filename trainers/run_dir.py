@@ -324,6 +324,29 @@ def _json_default(value: Any) -> Any:
     raise TypeError(f"metrics value {value!r} ({type(value).__name__}) is not JSON serialisable")
 
 
+def hparams_of(config: ExperimentConfig) -> dict[str, Any]:
+    """A config as hparams: its keys flattened with ``.``; lists, empty dicts and other values that are
+    not a number, str or bool as their JSON text."""
+    out: dict[str, Any] = {}
+
+    def walk(value: Any, key: str) -> None:
+        if isinstance(value, dict) and value:
+            for k, v in value.items():
+                walk(v, f"{key}.{k}" if key else k)
+        else:
+            out[key] = value if isinstance(value, (bool, int, float, str)) else json.dumps(value)
+
+    walk(config.model_dump(mode="json"), "")
+    return out
+
+
+def log_final(logger: MetricsLogger, config: ExperimentConfig) -> None:
+    """At the end of a training run: its config against its final success (``train/final_success``:
+    the logger's success window) in TensorBoard's hparams plugin."""
+    logger.hparams(hparams_of(config), {"train/final_success": logger.recent_rate("success")},
+                   step=max(logger.trials - 1, 0))
+
+
 @dataclass(frozen=True)
 class RunContext:
     """Where a run writes: its folder (``config.yaml`` already in it) and its logger."""

@@ -195,9 +195,10 @@ class Run:
                 while merged in done:  # merge strictly in trial order
                     results = done.pop(merged)
                     tm = time.perf_counter()
+                    learned = None
                     if not in_place:
                         with probe.span("apply"):
-                            algorithm.apply_batch(master, [experience for _t, _r, experience in results])
+                            learned = algorithm.apply_batch(master, [experience for _t, _r, experience in results])
                         with probe.span("publish"):
                             versions[merged + 1] = self._publish(master)
                             for v in [v for v in versions if v < merged + 1 - lag]:
@@ -208,7 +209,7 @@ class Run:
                     merge_s = time.perf_counter() - tm
                     with probe.span("log"):
                         self._log(results, backend, merge_s, first_version=base + max(0, merged - 1 - lag) * batch,
-                                  remote=workers != 0)
+                                  remote=workers != 0, learned=learned)
                     bar.update(len(results))
                     bar.set_postfix(success_50=f"{logger.recent_rate():.0%}",
                                     eps=f"{(results[-1][0] + 1 - self.start) / max(time.perf_counter() - t0, 1e-9):.1f}",
@@ -266,11 +267,18 @@ class Run:
         """Master version for the players, pickled once (in-band: a player's unpickled arrays are its own)."""
         return pickle.dumps(self.algorithm.publish(master), protocol=5)
 
-    def _log(self, results: list, backend, merge_s: float, first_version: int, remote: bool) -> None:
+    def _log(self, results: list, backend, merge_s: float, first_version: int, remote: bool,
+             learned: list | None = None) -> None:
+        """Each trial's record and trial log, and its learner scalars (``learned``: what ``apply_batch``
+        returned, one dict or None per trial) as ``train/<key>`` when the logger's scalars are due."""
         logger = self.logger
-        for trial, rec, experience in results:
+        for i, (trial, rec, experience) in enumerate(results):
             logger.write(rec, flush=False)
             self.trial_log.log(logger, trial, rec, experience)
+            scalars = learned[i] if learned else None
+            if scalars and logger.scalars_due:
+                for key, value in scalars.items():
+                    logger.scalar(f"train/{key}", value, trial)
         logger.flush()   # the batch's trials finished (were merged) together: one flush
         if remote:
             first, last = results[0][0], results[-1][0]

@@ -4,6 +4,8 @@
 * ``table1`` (:mod:`trainers.reproduce.table1`): the 1-vs-1 simultaneous learning and Table 1's rows;
 * ``fig13`` / ``fig15`` (:mod:`trainers.reproduce.fig13`): the 5-on-4 gate with / without the
   receivers' state value estimators;
+* ``neural`` (:mod:`trainers.reproduce.neural`): the tabular gate against the neural gate on the 9
+  values and on the raw observation (the comparison the paper makes with Kalyanakrishnan et al.);
 * ``workers`` (:mod:`trainers.reproduce.workers`): not a figure of the paper but the claim of the
   distributed runner: the same seeds on 0, 1, 2 and 4 workers give the same success curve within noise.
 
@@ -19,10 +21,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
+FAMILY = {"fig7": "pass3on1", "table1": "pass3on1", "fig13": "offense5on4", "fig15": "offense5on4",
+          "workers": "pass3on1"}  # the game family of each experiment's configs
+
 
 def reproduce(name: str, out: str | Path, *, seeds: int = 3, workers: int | None = None,
               overrides: list[str] | None = None, eval_trials: int = 500, address: str | None = None,
-              game_version: int | None = None) -> dict:
+              game_version: int | None = None, raw_factor: int = 10) -> dict:
     from trainers.errors import ConfigError
 
     out = Path(out)
@@ -32,7 +37,14 @@ def reproduce(name: str, out: str | Path, *, seeds: int = 3, workers: int | None
         from trainers.reproduce import all as everything
 
         return everything.run(out, seeds=seeds, game_version=game_version, workers=workers, address=address,
-                              eval_trials=eval_trials, overrides=list(overrides or []))
+                              eval_trials=eval_trials, overrides=list(overrides or []), raw_factor=raw_factor)
+    if name == "neural":
+        from trainers.reproduce import neural
+
+        return neural.run(out, seeds=seeds, workers=workers, overrides=list(overrides or []), eval_trials=eval_trials,
+                          game_version=game_version, raw_factor=raw_factor)
+    if game_version is not None and name in FAMILY:
+        overrides = [f"game.name={FAMILY[name]}_v{game_version}", *(overrides or [])]
     if name == "fig7":
         from trainers.reproduce import fig7
 
@@ -51,4 +63,5 @@ def reproduce(name: str, out: str | Path, *, seeds: int = 3, workers: int | None
         from trainers.reproduce import workers as invariance
 
         return invariance.run(out, seeds=seeds, overrides=list(overrides or []))
-    raise ConfigError(f"reproduce: unknown experiment {name!r} (all | fig7 | table1 | fig13 | fig15 | workers)")
+    raise ConfigError(f"reproduce: unknown experiment {name!r} (all | fig7 | table1 | fig13 | fig15 | neural | "
+                      "workers)")

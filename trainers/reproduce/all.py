@@ -22,7 +22,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from trainers.reproduce import fig7, fig13, table1
+from trainers.reproduce import fig7, fig13, neural, table1
 from trainers.reproduce.common import on_ray, ray_tasks, resolve, train_one, write_json
 from trainers.reproduce.report import collect, readme_section, render
 from trainers.reproduce.schema import Results
@@ -46,7 +46,7 @@ def split(overrides: list[str]) -> dict[str, list[str]]:
 
 
 def experiments(version_dir: Path, seeds: int, version: int, cache: Path, eval_trials: int,
-                overrides: list[str] = ()) -> list[dict]:
+                overrides: list[str] = (), raw_factor: int = 10) -> list[dict]:
     """What ``all`` runs: per experiment its folder, the overrides of its configs, its training jobs and
     the call that evaluates and tabulates it (reusing the finished runs)."""
     extra = split(list(overrides))
@@ -66,6 +66,12 @@ def experiments(version_dir: Path, seeds: int, version: int, cache: Path, eval_t
             finish = lambda f=folder, s=sets: fig13.run(f, seeds=seeds, workers=None, overrides=s,  # noqa: E731
                                                         eval_trials=eval_trials, figure="fig15")
         out.append({"name": name, "folder": folder, "jobs": jobs, "finish": finish, "gate": module is fig13})
+    folder, tabular = version_dir / "neural", version_dir / "fig15" / "runs"   # the tabular gate: Fig. 15's runs
+    jobs = [job for job in neural.plan(folder, seeds=seeds, overrides=five, raw_factor=raw_factor, tabular_runs=tabular)
+            if not job[3].startswith(str(tabular))]
+    out.append({"name": "neural", "folder": folder, "jobs": jobs, "gate": True,
+                "finish": lambda: neural.run(folder, seeds=seeds, workers=None, overrides=five, eval_trials=eval_trials,
+                                             raw_factor=raw_factor, tabular_runs=tabular)})
     return out
 
 
@@ -118,13 +124,14 @@ def packages() -> dict:
 
 
 def run(out: Path, *, seeds: int, game_version: int | None = None, workers: int | None = None,
-        address: str | None = None, eval_trials: int = 500, overrides: list[str] = ()) -> dict:
+        address: str | None = None, eval_trials: int = 500, overrides: list[str] = (), raw_factor: int = 10) -> dict:
     version = 1 if game_version is None else game_version
     out.mkdir(parents=True, exist_ok=True)
     (out / ".gitignore").write_text("# run folders and caches: the report is what is kept\n*/*/runs/\n*/*/evals/\ncache/\n",
                                     encoding="utf-8")
     t0 = time.time()
-    plan = experiments(out / f"v{version}", seeds, version, (out / "cache").resolve(), eval_trials, overrides)
+    plan = experiments(out / f"v{version}", seeds, version, (out / "cache").resolve(), eval_trials, overrides,
+                       raw_factor)
     jobs = [job for e in plan for job in e["jobs"]]
     if any(e["gate"] for e in plan):
         fig13.pretrain([job for e in plan if e["gate"] for job in e["jobs"]])
@@ -135,7 +142,7 @@ def run(out: Path, *, seeds: int, game_version: int | None = None, workers: int 
     previous = out / "results.json"
     results = json.loads(previous.read_text(encoding="utf-8")) if previous.is_file() else {"versions": {}}
     command = " ".join(["mas reproduce all --out", str(out), "--seeds", str(seeds), "--game-version", str(version),
-                        *(f"--set {o}" for o in overrides)])
+                        "--raw-factor", str(raw_factor), *(f"--set {o}" for o in overrides)])
     results.update({"schema": 1, "command": command,
                     "seeds": seeds, "wall_s": time.time() - t0, "machine": machine(), "packages": packages()})
     results["versions"][f"v{version}"] = collect(out / f"v{version}")

@@ -105,6 +105,35 @@ CLAIMS = [
 ]
 
 
+def _n(data: dict) -> dict:
+    return data["results"]
+
+
+def _beats_baselines(d: dict) -> list[bool]:
+    """Per seed: the neural gate on the values above every baseline on that seed's evaluation trials."""
+    values, bases = _n(d)["greedy"]["values"]["per_seed"], [b["per_seed"] for b in _n(d)["baselines"].values()]
+    return [v > max(b[k] for b in bases) for k, v in enumerate(values)]
+
+
+def _ratio_text(d: dict) -> str:
+    r = _n(d)["ratio"]
+    if r["ratio"] is None:
+        return "no common success level"
+    bound = "at least " if r["bound"] == "lower" else ""
+    return f"{bound}{r['ratio']:.1f}× ({r['trials_raw'] or r['raw_budget']} against {r['trials_values']} trials)"
+
+
+CLAIMS += [
+    Claim("neural_values_learns", "neural", "The neural gate on the 9 values learns: above always dribble-shoot and "
+          "random (greedy)", "(the comparison is ours)", _beats_baselines,
+          lambda d: f"{_pct(_n(d)['greedy']['values']['mean'])} against " + ", ".join(
+              f"{name} {_pct(b['mean'])}" for name, b in _n(d)["baselines"].items())),
+    Claim("neural_ratio", "neural", "Raw observations need more trials than the state values to the same "
+          "success", "~30× (900 against 30,000 trials)",
+          lambda d: [bool(_n(d)["ratio"]["ratio"] and _n(d)["ratio"]["ratio"] > 1)], _ratio_text),
+]
+
+
 def judge(claim: Claim, data: dict) -> dict:
     """``{"id", "text", "paper", "ours", "per_seed", "held", "line"}`` of ``claim`` on ``data``."""
     per_seed = [bool(x) for x in claim.per_seed(data)]
@@ -113,8 +142,11 @@ def judge(claim: Claim, data: dict) -> dict:
 
 
 def verdict(per_seed: list[bool]) -> str:
-    """``held on all K seeds`` | ``held on k of K seeds`` | ``did not hold (0 of K seeds)``."""
+    """``held on all K seeds`` | ``held on k of K seeds`` | ``did not hold (0 of K seeds)``; one answer (a
+    claim on the seeds' mean curves): ``held`` | ``did not hold``."""
     k, n = sum(per_seed), len(per_seed)
+    if n == 1:
+        return "held (mean over seeds)" if k else "did not hold (mean over seeds)"
     if n and k == n:
         return f"held on all {n} seeds"
     if k:

@@ -58,6 +58,7 @@ def train_one(config_path: str, overrides: list[str], seed: int, run_dir: str) -
         # in this process (reproduce runs many at once): only the final checkpoint
         train(registry.get_algo(config.algo.name), config, rd.RunContext(path, logger),
               Options(workers=0, checkpoint_every=0))
+        rd.log_final(logger, config)
     return str(path)
 
 

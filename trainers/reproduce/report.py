@@ -23,7 +23,7 @@ LABELS = {"stage1_end": "end of stage 1", "stage2_mean": "stage 2", "stage2_end"
           "random_failure": "100 % random: failure", "random_draw": "100 % random: draw",
           "converged_without": "without estimators: success, last 300 trials (80 % greedy)"}
 PNGS = {"fig7": ["fig7.png"], "table1": ["table1.png"], "fig15": ["fig15_rates.png", "fig15_passes.png"],
-        "neural": ["neural.png"]}
+        "neural": ["compare.png"]}
 BEGIN, END = "<!-- results:begin (rendered from docs/results/results.json by mas reproduce all) -->", \
     "<!-- results:end -->"
 
@@ -54,7 +54,7 @@ def experiment_data(version_dir: Path) -> dict[str, dict]:
     out = {}
     for name, folder in (("fig7", "fig7"), ("table1", "table1"), ("fig13", "fig15"), ("fig15", "fig15"),
                          ("neural", "neural")):
-        results = _read(version_dir / folder, "results.json")
+        results = _read(version_dir / folder, "neural.json" if name == "neural" else "results.json")
         if results is not None:
             out[name] = {"results": results, "details": _read(version_dir / folder, "details.json")}
     return out
@@ -88,6 +88,12 @@ def tables(data: dict[str, dict]) -> dict:
         n = data["fig15"]["results"]["configs"]["no_estimators"]
         out["fig15"] = {"converged_without": {"paper": 0.21, "ours": interval([p["converged_success"] for p in
                                                                                n["summary"]["per_seed"]])}}
+    if "neural" in data:
+        n = data["neural"]["results"]
+        out["neural"] = {"greedy": {name: interval(g["per_seed"]) for name, g in n["greedy"].items()},
+                         "baselines": {name: interval(b["per_seed"]) for name, b in n["baselines"].items()},
+                         "trials_to": n["trials_to"], "ratio": n["ratio"], "budget": n["budget"],
+                         "raw_factor": n["raw_factor"]}
     return out
 
 
@@ -146,6 +152,21 @@ def render(results: dict) -> str:
             for key, row in first.items():
                 lines.append(f"| {LABELS.get(key, key)} | {100 * row['paper']:.0f} | "
                              + " | ".join(_cell(t[v].get(name, {}).get(key, {}).get("ours")) for v in versions) + " |")
+    if any("neural" in t[v] for v in versions):
+        lines += ["", "## The neural gate against the tabular gate (5-on-4, greedy success)", "",
+                  f"| learner | {head} |", "|---|" + "---|" * len(versions)]
+        first = next(t[v]["neural"] for v in versions if "neural" in t[v])
+        for group in ("greedy", "baselines"):
+            for name in first[group]:
+                lines.append(f"| {name} | " + " | ".join(_cell(t[v].get("neural", {}).get(group, {}).get(name))
+                                                        for v in versions) + " |")
+        for v in versions:
+            if "neural" in t[v]:
+                n = t[v]["neural"]
+                lines.append(f"\n{v}: tabular and values learners {n['budget']} trials, raw {n['raw_factor']}× "
+                             f"that; trials to 20 % / 30 % training success (per seed): "
+                             + "; ".join(f"{k} {x['20%']['per_seed']} / {x['30%']['per_seed']}"
+                                         for k, x in n["trials_to"].items()))
     lines += ["", "## Figures", ""]
     for v in versions:
         for name, pngs in results["versions"][v]["pngs"].items():

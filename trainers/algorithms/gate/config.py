@@ -50,3 +50,46 @@ class TabularGateConfig(GateConfig):
         "max(alpha, 1/n) for an entry's n-th update (a sample average; see mas.gate).")
     gamma: float = Field(0.99, ge=0.0, le=1.0, description="Gate discount per second (semi-Markov).")
     q_init: float = Field(0.0, description="Initial gate Q.")
+
+
+class ReplayConfig(StrictModel):
+    """The team's shared replay: torchrl's ``TensorDictReplayBuffer`` on a ``LazyTensorStorage``."""
+
+    capacity: int = Field(100_000, gt=0, description="Transitions kept (oldest overwritten first).")
+    batch_size: int = Field(64, gt=0, description="Transitions per DQN update.")
+    warmup: int = Field(500, ge=0, description="Transitions stored before the first update.")
+    prioritized: bool = Field(False, description="torchrl's PrioritizedSampler (needs torchrl's C++ "
+                              "extension) instead of uniform sampling.")
+    alpha: float = Field(0.6, ge=0.0, description="Prioritized: priority exponent.")
+    beta: float = Field(0.4, ge=0.0, description="Prioritized: importance-weight exponent.")
+
+
+class NeuralGateConfig(GateConfig):
+    """A torchrl DQN gate: an MLP Q-network over the 9 state values or the passer's raw observation."""
+
+    name: Literal["neural_gate"] = "neural_gate"
+    input: Literal["values", "obs"] = Field(
+        "values", description="The network's input: 'values', the gate's state values before "
+        "binarization (what the tabular gate sees); 'obs', the passer's raw observation (no abstraction).")
+    hidden: list[int] = Field(default_factory=lambda: [64, 64], description="Hidden layer widths of the MLP.")
+    gamma: float = Field(0.99, ge=0.0, le=1.0, description="Discount per simulated second (semi-Markov: "
+                         "a decision that lasted tau s is discounted by gamma ** tau).")
+    lr: float = Field(1e-3, gt=0.0, description="Adam learning rate.")
+    loss: Literal["l2", "smooth_l1"] = Field("l2", description="DQNLoss's distance: l2 regresses on the "
+                                             "mean return, smooth_l1 (Huber) nearer its median.")
+    double_dqn: bool = Field(True, description="Double DQN: the online network picks the next action, "
+                             "the target network values it.")
+    target: Literal["soft", "hard"] = Field("soft", description="Target network: SoftUpdate (Polyak) or "
+                                            "HardUpdate (a copy every target_interval updates).")
+    target_eps: float = Field(0.995, gt=0.0, lt=1.0, description="SoftUpdate: target <- eps * target + "
+                              "(1 - eps) * online, each update.")
+    target_interval: int = Field(500, gt=0, description="HardUpdate: updates between copies.")
+    update_every: Literal["decision", "episode"] = Field(
+        "decision", description="When the optimizer steps: 'decision', updates_per_step updates per "
+        "stored decision (after the episode, so nothing changes during it); 'episode', updates_per_step "
+        "per episode.")
+    updates_per_step: int = Field(1, gt=0, description="DQN updates per decision or per episode.")
+    replay: ReplayConfig = Field(default_factory=ReplayConfig)
+    device: Literal["auto", "cpu", "cuda"] = Field(
+        "cpu", description="Where the master learns: 'auto' is cuda where present, else cpu; players act "
+        "on cpu (a one-sample forward is fastest there, and Ray workers have no GPU).")

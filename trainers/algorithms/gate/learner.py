@@ -48,6 +48,7 @@ class GateSpec:
     n_states: int             # 2 ** n_values binarized states
     n_actions: int            # the five behaviours
     obs_size: int             # entries of the passer's observation
+    seed: int = 0             # the run's seed: a learner's own streams (initial weights, sampling) derive from it
 
 
 class GateLearner(Protocol):
@@ -60,12 +61,18 @@ class GateLearner(Protocol):
     during an episode. ``export()`` is a plain picklable snapshot of the team's learner (what
     checkpoints, ``tables.mas`` and Ray workers get) and ``load(snapshot)`` takes one back into every
     copy. All randomness of acting comes from ``rng`` (the trial's own stream); learning is a
-    deterministic function of the decisions (or of a stream the learner derives from them).
+    deterministic function of the decisions (or of a stream the learner derives from them and
+    ``GateSpec.seed``). ``learn_episode`` may return a dict of learner scalars (``{"loss": ...}``),
+    which the run logs as ``train/<key>`` at the trial's step.
+
+    Optionally: ``publish()``, a smaller snapshot that ``load`` also takes, what players acting on a
+    master version need of it (default ``export()``); and a static ``check(config)`` that raises
+    ``ConfigError`` for a config it cannot run here (before the run folder is made).
     """
 
     def act(self, agent: str, features: Features, epsilon: float, rng: np.random.Generator) -> int: ...
 
-    def learn_episode(self, decisions: Sequence[Decision]) -> None: ...
+    def learn_episode(self, decisions: Sequence[Decision]) -> dict | None: ...
 
     def export(self) -> dict: ...
 

@@ -14,7 +14,8 @@ Logged per trial: outcome, passes, frames, steps, ``actions`` (per behaviour, th
 epsilon; TensorBoard also ``train/{success,failure,draw}_rate`` over the last ``algo.window`` trials,
 ``train/action_freq/<behaviour>`` (share of those trials' decisions), and every ``algo.image_every``
 trials a top view of that episode (``train/episode``: 12 frames spread over the episode, tiled 4
-across, as the paper's Fig. 14). ``tables.mas`` holds the team's learner, ``modules.mas`` the modules.
+across, as the paper's Fig. 14); and what the master's learner returns from ``learn_episode`` (the
+neural gate: ``train/loss``, ``train/q_mean``, ``train/replay_size``), through ``apply``. ``tables.mas`` holds the team's learner, ``modules.mas`` the modules.
 """
 
 from __future__ import annotations
@@ -55,7 +56,7 @@ class GatePlayer(Local):
 
     def __init__(self, config, env, snapshot: dict, factory: LearnerFactory, *, learn: bool, images: bool = False):
         self.config = config
-        self.team = make_team(config.algo, env, snapshot, factory)
+        self.team = make_team(config.algo, env, snapshot, factory, seed=config.seed)
         self.learn = learn
         self.images = images
 
@@ -127,6 +128,12 @@ class GateAlgorithm(Algorithm):
         self.name, self.config, self.factory = name, config, factory
         self.learns_while_playing = learns_while_playing
 
+    def check(self, config) -> None:
+        """The learner's own check of the config (``factory.check``), if it has one."""
+        check = getattr(self.factory, "check", None)
+        if check is not None:
+            check(config)
+
     def setup(self, config, run_dir) -> dict:
         """The behaviour modules: the run folder's ``modules.mas`` when resuming, else the cache's
         (pretrained first if absent), copied into the run folder."""
@@ -153,8 +160,13 @@ class GateAlgorithm(Algorithm):
     def master(self, config, env, shared: dict) -> GatePlayer:
         return GatePlayer(config, env, shared, self.factory, learn=False)  # its learner is the master's
 
-    def apply(self, master: GatePlayer, experience: dict) -> None:
-        master.team.learner.learn_episode(experience["decisions"])
+    def apply(self, master: GatePlayer, experience: dict) -> Optional[dict]:
+        return master.team.learner.learn_episode(experience["decisions"])
+
+    def publish(self, master: GatePlayer):
+        """The learner's ``publish()`` (a neural gate: its online network alone), else its export."""
+        learner = master.team.learner
+        return learner.publish() if hasattr(learner, "publish") else learner.export()
 
     def player(self, config, env, shared: dict) -> GatePlayer:
         return GatePlayer(config, env, shared, self.factory, learn=self.learns_while_playing,
@@ -181,20 +193,15 @@ class GateAlgorithm(Algorithm):
         env = evaluation_env(config, views)
         try:
             try:
-                team = make_team(config.algo, env, shared, self.factory)
+                team = make_team(config.algo, env, shared, self.factory, seed=config.seed)
             except ValueError as err:   # modules of an older feature version
                 raise ConfigError(f"{MODULES}: {err}") from None
             try:
                 team.learner.load(learned)
             except (ValueError, KeyError) as err:   # another learner's or another shape's file
                 raise ConfigError(f"{TABLES}: not this run's gate ({err})") from None
-            out, shots = [], []
-            for k in range(trials):
-                rng = np.random.default_rng((seed, k, GATE_STREAM, 1))
-                frames = views(env) if views is not None else None
-                rec = play(env, team, eval_episode_seed(seed, k), rng, epsilon, learn=False, frames=frames)
-                out.append({"trial": k, **rec})
-                shots.append(frames)
+            shots = [views(env) if views is not None else None for _ in range(trials)]
+            out = eval_trials(env, team, trials, epsilon, seed, shots)
         finally:
             env.close()
         return {"trials": out, "views": shots}
@@ -208,6 +215,19 @@ class GateAlgorithm(Algorithm):
                 if text.startswith(f"{name}:") and run_dir is not None:
                     raise ConfigError(f"{Path(run_dir) / name}{text[len(name):]}") from None
             raise
+
+
+def eval_trials(env, team, trials: int, epsilon: float, seed: int, views: list | None = None) -> list[dict]:
+    """Evaluation trials 0..trials-1 of ``team`` (no learning): env seeds ``eval_episode_seed(seed, k)``,
+    action noise from ``(seed, k, GATE_STREAM, 1)``; the records, each with its ``trial`` (``views[k]``, if
+    given, takes trial k's top views)."""
+    out = []
+    for k in range(trials):
+        rng = np.random.default_rng((seed, k, GATE_STREAM, 1))
+        frames = views[k] if views else None
+        out.append({"trial": k, **play(env, team, eval_episode_seed(seed, k), rng, epsilon, learn=False,
+                                       frames=frames)})
+    return out
 
 
 def gate_algorithm(name: str, config: type, factory: LearnerFactory, *,

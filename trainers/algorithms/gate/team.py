@@ -19,7 +19,8 @@ from trainers.images import EpisodeFrames
 class GateTeam:
     """Five attackers, each with its copy of the learner; the lower layer is shared (fixed)."""
 
-    def __init__(self, algo: GateConfig, behaviours: Behaviours, agents: list[str], factory: LearnerFactory):
+    def __init__(self, algo: GateConfig, behaviours: Behaviours, agents: list[str], factory: LearnerFactory,
+                 seed: int = 0):
         t = algo.thresholds
         n_recv = 4 if algo.estimators else 0
         self.algo = algo
@@ -27,7 +28,7 @@ class GateTeam:
         self.binarizer = Binarizer([t.pass_value] * 4 + [t.shot_value] + [t.receive_value] * n_recv)
         self.agents = list(agents)
         self.spec = GateSpec(agents=tuple(self.agents), n_values=5 + n_recv, n_states=self.binarizer.n_states,
-                             n_actions=len(ACTIONS), obs_size=behaviours.layout.size)
+                             n_actions=len(ACTIONS), obs_size=behaviours.layout.size, seed=seed)
         self.learner: GateLearner = factory(algo, self.spec)
 
     def features(self, obs) -> Features:
@@ -35,10 +36,11 @@ class GateTeam:
         return Features(tuple(values), self.binarizer(values), obs)   # the env's observations are fresh arrays
 
 
-def make_team(algo: GateConfig, env, snapshot: dict, factory: LearnerFactory) -> GateTeam:
-    """The five attackers of ``env`` with ``factory``'s learner over the behaviour modules ``snapshot``."""
+def make_team(algo: GateConfig, env, snapshot: dict, factory: LearnerFactory, seed: int = 0) -> GateTeam:
+    """The five attackers of ``env`` with ``factory``'s learner over the behaviour modules ``snapshot``
+    (``seed``: the run's, which the learner's own streams derive from)."""
     agents = [a for a in env.possible_agents if a.startswith("offense_")]
-    return GateTeam(algo, Behaviours(snapshot, ObsLayout(env.observation_names(agents[0]))), agents, factory)
+    return GateTeam(algo, Behaviours(snapshot, ObsLayout(env.observation_names(agents[0]))), agents, factory, seed)
 
 
 def play(env, team: GateTeam, seed: int, rng, epsilon: float, learn: bool, frames: EpisodeFrames | None = None,
