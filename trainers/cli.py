@@ -157,6 +157,13 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    from trainers.calibrate import calibrate
+
+    calibrate(args.game, args.out, grid=args.grid, workers=args.workers, address=args.address)
+    return 0
+
+
 def cmd_compare(args: argparse.Namespace) -> int:
     from trainers.reproduce.compare import compare
 
@@ -228,6 +235,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--raw-factor", type=positive_int, default=10, metavar="F",
                    help="neural, all: the raw-observation learner's trials, F times the tabular gate's (10)")
     p.set_defaults(handler=cmd_reproduce)
+
+    p = sub.add_parser("calibrate", help="choose a v1 game's free parameters by the protocol of docs/calibration.md",
+                       description=(
+        "Sweep GAME's v1 parameters with Ray Tune (a coarse grid, then a finer star around its best), choose the "
+        "point nearest the fit target, then run the held-out checks on it and on v0. Writes DIR/calibration.md "
+        "and DIR/calibration.json; running it again with the same DIR resumes."))
+    p.add_argument("game", metavar="GAME", choices=["offense5on4", "pass3on1"], help="offense5on4 | pass3on1")
+    p.add_argument("--out", required=True, metavar="DIR", help="folder of the table, the Tune experiments and the runs")
+    p.add_argument("--workers", type=positive_int, metavar="N", help="CPUs of the embedded Ray (default: all)")
+    p.add_argument("--address", metavar="ADDR", help="a Ray cluster to run on instead")
+    p.add_argument("--grid", choices=["default", "tiny"], default="default",
+                   help="default (the protocol's), or tiny (2 points, small budgets: a check of the machinery)")
+    p.set_defaults(handler=cmd_calibrate)
 
     p = sub.add_parser("compare", help="success curves of several runs on the same axes, and a table (PNG, md, JSON)")
     p.add_argument("run_dirs", metavar="RUN_DIR", nargs="+")
