@@ -23,7 +23,7 @@ def lint(root: Path) -> subprocess.CompletedProcess:
 def test_every_import_contract_is_kept():
     out = lint(ROOT)
     assert out.returncode == 0, out.stdout + out.stderr
-    assert "5 kept, 0 broken" in out.stdout
+    assert "6 kept, 0 broken" in out.stdout
 
 
 @pytest.mark.parametrize("module, line, contract", [
@@ -31,6 +31,8 @@ def test_every_import_contract_is_kept():
     ("mas/gate.py", "import torch", "the learning system knows nothing of physics, Ray or torch"),
     ("envs/field.py", "import mas", "trainers wires the games and the learning system"),
     ("trainers/games.py", "import trainers.config", "no import cycles inside trainers"),
+    ("trainers/calibrate/fit.py", "from trainers.reproduce import claims",
+     "the calibration's chooser never reads what is held out"),
 ])
 def test_one_forbidden_import_breaks_its_contract(tmp_path, module, line, contract):
     for name in PACKAGES:
