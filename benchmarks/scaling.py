@@ -10,8 +10,8 @@ Measures, in one run, for each config (default: the Fig. 7 multi-module 3-on-1 l
   (same episodes, same frames; ``tests/test_distributed_ray.py`` checks the records) and the ratios
   compare the same work: parallel speed-up and nothing else;
 - ``ray_1``, ``ray_2``: 1 and 2 Ray workers at the same batch and staleness (steady state: from the
-  moment every worker has returned a batch to the end, so Ray's and the actors' start-up, ~1.5-2.5 s
-  here, is excluded);
+  moment every worker has returned a batch to the end, so Ray's and the actors' start-up is
+  excluded);
 - for reference, the single-process run (``--workers 0``: one continuing action stream, no staleness;
   other episodes, so its episodes/s differs by their lengths: compare its frames/s);
 - ``two_processes``: two in-process replicas at once in two plain processes (no Ray): the most 2
@@ -20,7 +20,7 @@ Measures, in one run, for each config (default: the Fig. 7 multi-module 3-on-1 l
 
 and Ray's per-call overhead (round trip of an empty actor method) and, per episode, the circulation
 (the call overhead, the worker's table load and the master's merge: its trial-order replay and the
-export/``ray.put`` of each new version; issue 5's target is <= 2 % of an episode; the load and the
+export/``ray.put`` of each new version, against a target of <= 2 % of an episode; the load and the
 merge as CPU time of the thread that does them, their cost where each process has a core, with the
 wall-clock figure beside it, which on these 2 cores adds the moments the 2 workers and the driver wait
 for one another's core), and all of
@@ -190,7 +190,7 @@ def steady_eps(out: dict) -> float:
 def steady_fps(out: dict) -> float:
     """Physics frames per second: episodes differ in length (a success ends early, a draw runs to the
     time limit) and the in-process run draws its action noise from another stream than the Ray runs,
-    so frames/s is the compute-fair rate; episodes/s is what the issue asks for."""
+    so frames/s is the compute-fair rate; episodes/s is what a user sees."""
     if out["mode"] == "in-process":
         return sum(out["frames"]) / out["total_s"]
     first, seconds = _steady_window(out)
