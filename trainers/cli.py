@@ -232,8 +232,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "Ray with --workers CPUs)")
     p.add_argument("--game-version", type=int, choices=(0, 1), metavar="N", help="play version N of the games "
                    "(default: the configs' own)")
-    p.add_argument("--raw-factor", type=positive_int, default=10, metavar="F",
-                   help="neural, all: the raw-observation learner's trials, F times the tabular gate's (10)")
+    p.add_argument("--raw-factor", type=positive_int, metavar="F",
+                   help="neural, all: the raw-observation learner's trials, F times the tabular gate's (neural: 10; "
+                   "all: 1, so that the whole report fits 15 minutes on 2 cores)")
     p.set_defaults(handler=cmd_reproduce)
 
     p = sub.add_parser("calibrate", help="choose a v1 game's free parameters by the protocol of docs/calibration.md",

@@ -27,7 +27,7 @@ FAMILY = {"fig7": "pass3on1", "table1": "pass3on1", "fig13": "offense5on4", "fig
 
 def reproduce(name: str, out: str | Path, *, seeds: int = 3, workers: int | None = None,
               overrides: list[str] | None = None, eval_trials: int = 500, address: str | None = None,
-              game_version: int | None = None, raw_factor: int = 10) -> dict:
+              game_version: int | None = None, raw_factor: int | None = None) -> dict:
     from trainers.errors import ConfigError
 
     out = Path(out)
@@ -37,12 +37,12 @@ def reproduce(name: str, out: str | Path, *, seeds: int = 3, workers: int | None
         from trainers.reproduce import all as everything
 
         return everything.run(out, seeds=seeds, game_version=game_version, workers=workers, address=address,
-                              eval_trials=eval_trials, overrides=list(overrides or []), raw_factor=raw_factor)
+                              eval_trials=eval_trials, overrides=list(overrides or []), raw_factor=raw_factor or 1)
     if name == "neural":
         from trainers.reproduce import neural
 
         return neural.run(out, seeds=seeds, workers=workers, overrides=list(overrides or []), eval_trials=eval_trials,
-                          game_version=game_version, raw_factor=raw_factor)
+                          game_version=game_version, raw_factor=raw_factor or 10)
     if game_version is not None and name in FAMILY:
         overrides = [f"game.name={FAMILY[name]}_v{game_version}", *(overrides or [])]
     if name == "fig7":

@@ -24,7 +24,7 @@ from tqdm import tqdm
 
 from trainers.reproduce import fig7, fig13, neural, table1
 from trainers.reproduce.common import on_ray, ray_tasks, resolve, train_one, write_json
-from trainers.reproduce.report import collect, readme_section, render
+from trainers.reproduce.report import calibration_summary, collect, readme_section, render
 from trainers.reproduce.schema import Results
 
 PACKAGES = ("numpy", "scipy", "pymunk", "numba", "pettingzoo", "ray", "torch", "torchrl", "tensordict", "pydantic")
@@ -145,10 +145,15 @@ def run(out: Path, *, seeds: int, game_version: int | None = None, workers: int 
                         "--raw-factor", str(raw_factor), *(f"--set {o}" for o in overrides)])
     results.update({"schema": 1, "command": command,
                     "seeds": seeds, "wall_s": time.time() - t0, "machine": machine(), "packages": packages()})
-    results["versions"][f"v{version}"] = collect(out / f"v{version}")
+    results["versions"][f"v{version}"] = {**collect(out / f"v{version}"), "command": command,
+                                          "wall_s": time.time() - t0}
+    results["calibration"] = calibration_summary(Path(__file__).resolve().parents[2] / "docs" / "calibration")
     Results.model_validate(results)
     write_json(previous, results)
     (out / "report.md").write_text(render(results), encoding="utf-8")
+    root = Path(__file__).resolve().parents[2]
+    if out.resolve() == root / "docs" / "results":   # the committed report: the README's section follows it
+        write_readme(results, root / "README.md")
     print(f"mas reproduce all: {out / 'report.md'}, {previous} ({(time.time() - t0) / 60:.1f} min)", file=sys.stderr)
     return results
 

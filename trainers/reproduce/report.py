@@ -167,6 +167,7 @@ def render(results: dict) -> str:
                              f"that; trials to 20 % / 30 % training success (per seed): "
                              + "; ".join(f"{k} {x['20%']['per_seed']} / {x['30%']['per_seed']}"
                                          for k, x in n["trials_to"].items()))
+    lines += calibration_lines(results.get("calibration"))
     lines += ["", "## Figures", ""]
     for v in versions:
         for name, pngs in results["versions"][v]["pngs"].items():
@@ -184,16 +185,64 @@ def _claim_rows(results: dict) -> list[dict]:
     return list(rows.values())
 
 
+def calibration_lines(calibration: dict | None) -> list[str]:
+    """The calibration's summary (docs/calibration/<game>/calibration.json): per v1 game its chosen point,
+    how near it came to its fit target, and the held-out checks it was then measured on."""
+    if not calibration:
+        return []
+    lines = ["", "## Calibration of the v1 games ([docs/calibration.md](../calibration.md))", "",
+             "| game | fit target | chosen | distance (pp, mean ± se) | meets ≤ tolerance |", "|---|---|---|---|---|"]
+    for game, c in sorted(calibration.items()):
+        point = ", ".join(f"{k}={'anywhere' if v is None else v}" for k, v in c["chosen"].items())
+        se = "" if c["chosen_distance_se"] is None else f" ± {c['chosen_distance_se']:.1f}"
+        lines.append(f"| {game} | {c['target_text']} | {point} | {c['chosen_distance']:.1f}{se} | "
+                     f"{'yes' if c['meets'] else 'no'} ({c['tolerance_pp']:g} pp) |")
+    return lines
+
+
+def calibration_summary(root: Path) -> dict | None:
+    """Each committed calibration's summary, by game, or None where none is committed."""
+    import json
+
+    out = {}
+    for path in sorted(root.glob("*/calibration.json")):
+        c = json.loads(path.read_text(encoding="utf-8"))
+        out[c["game"]] = {k: c[k] for k in ("chosen", "chosen_distance", "chosen_distance_se", "meets",
+                                             "tolerance_pp", "target_text", "grid")}
+    return out or None
+
+
 def readme_section(results: dict) -> str:
     """The README's results table, as rendered from ``results.json``."""
     versions = sorted(results["versions"])
-    lines = [BEGIN, "", "| claim | paper | " + " | ".join(f"ours, {v}" for v in versions) + " |",
+    lines = [BEGIN, "", "| claim | paper | " + " | ".join(f"ours, {v} (seeds where it held)" for v in versions) + " |",
              "|---|---|" + "---|" * len(versions)]
+    cells: dict[str, dict] = {}
+    for v, section in sorted(results["versions"].items()):
+        for c in section["claims"]:
+            k, n = sum(c["per_seed"]), len(c["per_seed"])
+            row = cells.setdefault(c["id"], {"text": c["text"], "paper": c["paper"]})
+            row[v] = f"{c['ours']} ({k}/{n})"
     lines += [f"| {r['text']} | {r['paper']} | " + " | ".join(r.get(v, "not run") for v in versions) + " |"
-              for r in _claim_rows(results)]
-    lines += ["", f"{results['seeds']} seeds per config; `{results['command']}` "
-              f"([docs/results/report.md](docs/results/report.md)).", "", END]
+              for r in cells.values()]
+    commands = [s.get("command") or results["command"] for _, s in sorted(results["versions"].items())]
+    lines += ["", f"{results['seeds']} seeds per config; " + ", ".join(f"`{c}`" for c in dict.fromkeys(commands))
+              + " ([docs/results/report.md](docs/results/report.md)).", "", END]
     return "\n".join(lines)
+
+
+def readme_difference(text: str, results: dict) -> str | None:
+    """None when the README's results section is what ``results`` renders, else the first line that differs."""
+    if BEGIN not in text or END not in text:
+        return "README.md has no results markers"
+    have = text[text.index(BEGIN):text.index(END) + len(END)].splitlines()
+    want = readme_section(results).splitlines()
+    for k, (a, b) in enumerate(zip(have, want)):
+        if a != b:
+            return f"README results line {k + 1}: {a!r}, but results.json renders {b!r}"
+    if len(have) != len(want):
+        return f"README results section has {len(have)} lines, results.json renders {len(want)}"
+    return None
 
 
 def readme_with(text: str, section: str) -> str:

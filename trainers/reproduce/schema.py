@@ -40,6 +40,8 @@ class Version(_Strict):
     tables: dict
     claims: list[Claim]
     pngs: dict[str, list[str]]
+    command: Optional[str] = None     # what measured this version
+    wall_s: Optional[float] = None
 
 
 class Results(_Strict):
