@@ -16,7 +16,7 @@ experiment: duel1v1
 seed: 0
 trials: 1500
 game:
-  name: pass3on1
+  name: pass3on1_v1     # calibrated (docs/calibration.md); v0: --set game.name=pass3on1_v0
   options:
     passer_actions: macro
     interceptor: learning

@@ -10,7 +10,7 @@ seed: 0
 trials: 5000            # the tabular gate's budget (configs/offense5on4.yaml), so the two compare at the same trials
 
 game:
-  name: offense5on4
+  name: offense5on4_v1  # calibrated (docs/calibration.md); v0: --set game.name=offense5on4_v0
   options: {}
 
 algo:

@@ -9,7 +9,7 @@ seed: 0
 trials: 50000           # 10x the tabular gate's 5000 (mas reproduce neural sets it so from the tabular budget)
 
 game:
-  name: offense5on4
+  name: offense5on4_v1  # calibrated (docs/calibration.md); v0: --set game.name=offense5on4_v0
   options: {}
 
 algo:

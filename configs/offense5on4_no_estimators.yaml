@@ -10,7 +10,7 @@ trials: 5000            # at least the 1500 asked: the 512-state gate needs ~500
                         # compare at convergence
 
 game:
-  name: offense5on4
+  name: offense5on4_v1  # calibrated (docs/calibration.md); v0: --set game.name=offense5on4_v0
   options: {}
 
 algo:

@@ -8,7 +8,7 @@ seed: 0                   # master seed: episode k is reset with a seed drawn fr
 trials: 100               # number of episodes
 
 game:
-  name: offense5on4       # envs.offense5on4_v0
+  name: offense5on4_v1    # calibrated (docs/calibration.md); v0: --set game.name=offense5on4_v0
   options: {}             # keyword arguments of envs.offense5on4_v0.parallel_env (see its docstring)
 
 algo:

@@ -42,7 +42,7 @@ experiment: multi_noschedule
 seed: 0
 trials: 750
 game:
-  name: pass3on1
+  name: pass3on1_v1     # calibrated (docs/calibration.md); v0: --set game.name=pass3on1_v0
   options:
     passer_actions: primitive   # 27 actions: (xd, yd, wd) in {-v, 0, v} x {-v, 0, v} x {-w, 0, w}
     interceptor: random         # a random side from the first trial (no schedule)

@@ -7,7 +7,7 @@ seed: 0                   # master seed: episode k is reset with a seed drawn fr
 trials: 100               # number of episodes
 
 game:
-  name: pass3on1          # envs.pass3on1_v0
+  name: pass3on1_v1       # calibrated (docs/calibration.md); v0: --set game.name=pass3on1_v0
   options: {}             # keyword arguments of envs.pass3on1_v0.parallel_env (see its docstring)
 
 algo:

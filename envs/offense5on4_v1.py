@@ -3,18 +3,19 @@
 The paper does not publish its simulator's parameters, and v0 set them by hand. v1 makes them options,
 each valid within a physical range for Middle Size League robots of about 2005, so that a declared
 calibration can fit them, and adds the paper's own shooting rule ("shoot the ball to the goal if
-possible") beside v0's. Each defaults to v0's value: v1 with no options plays exactly as v0.
+possible") beside v0's. The defaults are the values the calibration chose (docs/calibration.md, its table
+in docs/calibration/offense5on4_v1/); given v0's values (in parentheses), v1 plays exactly as v0.
 
 Calibratable options (a value outside its range raises ValueError naming the option and the range)
     `offense_speed`        [1, 3] m/s   the attackers' top translation speed (v0: 1.5).
-    `defense_speed`        [1, 3] m/s   the defenders' top speed (v0: 1.5), also what the interceptor's
+    `defense_speed`        [1, 3] m/s   the defenders' top speed (1.0; v0: 1.5), also what the interceptor's
                                         interception point assumes it can reach.
     `dribble_speed_ratio`  [0.5, 1]     a dribbler's speed over its top speed (v0: 0.9).
     `kick_speed`           [3, 8] m/s   the ball's speed right after a kick, to which the kicker's own
-                                        forward speed is added (v0: 5); passes lead their receiver by
+                                        forward speed is added (4.0; v0: 5); passes lead their receiver by
                                         its flight time at this speed.
     `mark_gap`             [0.5, 2] m   how far from its receiver a blocking defender stands, toward
-                                        the blue goal (v0: 0.8).
+                                        the blue goal (1.4; v0: 0.8).
     `shot_noise`           [0.02, 0.2] rad  std of a shot's aim error (v0: 0.08); real kickers never
                                         aim exactly.
     `shoot_distance`       [2, 8] m     a dribbler this close to the goal centre shoots (v0: 4).
@@ -23,7 +24,7 @@ Calibratable options (a value outside its range raises ValueError naming the opt
         "clear_line"  as soon as a shot is clear: the shot line to one of the 5 aim points of the mouth
                       (`formation.open_goal_point`) passes at least `clear_line_gap` m from every other
                       robot's centre. It then shoots at that point, as v0 does.
-    `shot_range`           [2, 18] m, or None (anywhere on the field) (v0: 10).
+    `shot_range`           [2, 18] m, or None (anywhere on the field) (14.0; v0: 10).
     `dribble_stop_distance` [0.5, 3] m  the pressure of the "range" rule (v0: 1.5); given with
                                         "clear_line" it raises ValueError.
     `clear_line_gap`       [0.4, 1.5] m the clearance of the "clear_line" rule (default 0.6: a robot's
@@ -50,14 +51,14 @@ V0 = Offense5on4Options
 @dataclass(frozen=True)
 class Offense5on4V1Options(Offense5on4Options):
     offense_speed: float = free(V0.offense_speed, 1.0, 3.0, "m/s")
-    defense_speed: float = free(V0.defense_speed, 1.0, 3.0, "m/s")
+    defense_speed: float = free(1.0, 1.0, 3.0, "m/s")
     dribble_speed_ratio: float = free(V0.dribble_speed_ratio, 0.5, 1.0)
-    kick_speed: float = free(V0.kick_speed, 3.0, 8.0, "m/s")
-    mark_gap: float = free(V0.mark_gap, 0.5, 2.0, "m")
+    kick_speed: float = free(4.0, 3.0, 8.0, "m/s")
+    mark_gap: float = free(1.4, 0.5, 2.0, "m")
     shot_noise: float = free(V0.shot_noise, 0.02, 0.2, "rad")
     shoot_distance: float = free(V0.shoot_distance, 2.0, 8.0, "m")
     shot_rule: Literal["range", "clear_line"] = V0.shot_rule
-    shot_range: float | None = free(V0.shot_range, 2.0, 18.0, "m")
+    shot_range: float | None = free(14.0, 2.0, 18.0, "m")
     dribble_stop_distance: float = free(V0.dribble_stop_distance, 0.5, 3.0, "m")
     clear_line_gap: float = free(0.6, 0.4, 1.5, "m")
 

@@ -30,7 +30,7 @@ def test_shipped_configs_load(name):
     config = load_config(CONFIGS / name)
     assert isinstance(config, ExperimentConfig)
     assert config.algo.name == "random" and config.trials == 100 and config.seed == 0
-    assert config.game.name == name.split("_")[0]
+    assert config.game.name == name.split("_")[0] + "_v1"   # the configs play the calibrated games
 
 
 def test_overrides_are_parsed_as_yaml_and_may_add_defaulted_sections(tmp_path):
@@ -153,3 +153,13 @@ def test_validate_config_accepts_a_plain_dict():
     data = {"experiment": "x", "seed": 0, "trials": 1, "game": {"name": "offense5on4"},
             "algo": {"name": "random"}}
     assert validate_config(data).game.options == {}
+
+
+@pytest.mark.parametrize("path", sorted(CONFIGS.glob("*.yaml")), ids=lambda p: p.name)
+def test_every_config_plays_v1_and_v0_stays_reachable(path):
+    import envs
+
+    config = load_config(path)
+    assert config.game.name.endswith("_v1")
+    old = load_config(path, [f"game.name={envs.family(config.game.name)}_v0"])
+    assert old.game.name.endswith("_v0") and old.algo == config.algo

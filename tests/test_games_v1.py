@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import importlib
 import importlib.util
+import json
 import math
 from pathlib import Path
 
@@ -44,18 +45,31 @@ def test_the_calibratable_options_cover_the_simulators_free_parameters():
         "shoot_distance", "shot_range", "dribble_stop_distance", "clear_line_gap"}
 
 
+def chosen(family: str) -> dict:
+    """The point the committed calibration chose (docs/calibration/<game>/calibration.json)."""
+    path = Path(__file__).resolve().parents[1] / "docs" / "calibration" / f"{family}_v1" / "calibration.json"
+    return json.loads(path.read_text(encoding="utf-8"))["chosen"]
+
+
 @pytest.mark.parametrize("family,name", FREE)
-def test_each_option_is_documented_with_its_range_and_defaults_to_v0s_value(family, name):
+def test_each_option_is_documented_with_its_range_and_defaults_to_the_calibrated_value(family, name):
     doc = " ".join(importlib.import_module(envs.GAMES[f"{family}_v1"]).__doc__.split())
     field = free_options(V1[family])[name]
     assert f"`{name}`" in doc and range_text(field) in doc, (name, range_text(field))
     lo, hi = field.metadata["range"]
-    assert lo <= field.default <= hi
-    if hasattr(V0[family], name):  # clear_line_gap belongs to a rule v0 does not have
+    assert field.default is None or lo <= field.default <= hi
+    if name in chosen(family):
+        assert field.default == chosen(family)[name]
+    elif hasattr(V0[family], name):  # clear_line_gap belongs to a rule v0 does not have
         assert field.default == getattr(V0[family], name)
     if name not in {f.name for f in dataclasses.fields(V0[family])}:  # fixed in v0, not an option there
         with pytest.raises(ValueError, match=f"unknown option.*'{name}'"):
             envs.make(f"{family}_v0", **{name: field.default})
+
+
+def test_the_calibrated_shot_rule_is_v1s_default():
+    point = chosen("offense5on4")
+    assert V1["offense5on4"]().shot_rule == point.get("shot_rule", V0["offense5on4"].shot_rule)
 
 
 @pytest.mark.parametrize("family,name", FREE)

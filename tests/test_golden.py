@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import dataclasses
 import math
 from pathlib import Path
 
@@ -48,28 +49,32 @@ def test_v0_replays_its_golden_trajectories_bit_for_bit(name):
 NOT_V1 = {"offense5on4_replan_every_frame": "shot_noise"}  # v1 has no noiseless shots
 
 
-def v1_maker(family: str, explicit: bool):
-    """v1 at v0's values: by default, or with every calibratable option given v0's value explicitly.
-    v0's `shot_range=inf` is v1's `shot_range=None`."""
+def v1_maker(family: str):
+    """v1 with each calibratable option (and the shot rule) at v0's value: v1's own defaults are the
+    calibrated ones. v0's `shot_range=inf` is v1's `shot_range=None`."""
     v1 = envs.make(f"{family}_v1").Options
     v0 = envs.make(f"{family}_v0").Options
-    v0_values = {name: getattr(v0, name) for name in free_options(v1) if hasattr(v0, name)} if explicit else {}
+    names = set(free_options(v1)) | ({"shot_rule"} & {f.name for f in dataclasses.fields(v1)})
+    v0_values = {name: getattr(v0, name) for name in names if hasattr(v0, name)}
 
     def make(**options):
-        if options.get("shot_range") == math.inf:
-            options = {**options, "shot_range": None}
-        return envs.make(f"{family}_v1", **{**v0_values, **options})
+        given = {**v0_values, **options}
+        if given.get("shot_range") == math.inf:
+            given["shot_range"] = None
+        if "shot_rule" in given:   # v0's values of the other rule's options are not v1 options there
+            for name in set(v1(shot_rule=given["shot_rule"]).inapplicable()) - set(options):
+                given.pop(name, None)
+        return envs.make(f"{family}_v1", **given)
     return make
 
 
-@pytest.mark.parametrize("explicit", [False, True], ids=["defaults", "explicit_v0_values"])
 @pytest.mark.parametrize("name", sorted(set(CASES) - set(NOT_V1)))
-def test_v1_at_v0s_values_replays_v0s_golden_trajectories(name, explicit):
-    assert_replays(name, v1_maker(CASES[name][0], explicit))
+def test_v1_at_v0s_values_replays_v0s_golden_trajectories(name):
+    assert_replays(name, v1_maker(CASES[name][0]))
 
 
 @pytest.mark.parametrize("name", sorted(NOT_V1))
 def test_v1_rejects_the_golden_cases_it_cannot_play(name):
     family, options, _, _ = CASES[name]
     with pytest.raises(ValueError, match=NOT_V1[name]):
-        v1_maker(family, False)(**options)
+        v1_maker(family)(**options)

@@ -14,7 +14,7 @@ def markdown(result: dict) -> str:
     rows = sorted(result["rows"], key=lambda r: r["distance"])
     b = result["budget"]
     lines = [f"# Calibration of `{result['game']}` ({result['grid']} grid)", "",
-             f"Protocol: [docs/calibration.md](../calibration.md). Fit target: {result['target_text']}. "
+             f"Protocol: [docs/calibration.md](../../calibration.md). Fit target: {result['target_text']}. "
              f"{b['seeds']} seeds per point, {b['trials']} training trials, {b['eval_trials']} evaluation trials "
              f"per mode. Distance: RMS over the target's rates, percentage points (mean ± se over seeds). "
              f"Fit in {result['fit_s'] / 60:.1f} min, all in {result.get('wall_s', result['fit_s']) / 60:.1f} min.", "",
