@@ -44,7 +44,7 @@ def env_steps(steps: int, wrapped: bool, seed: int = 0) -> float:
     """Random-action env steps per second of the 5-on-4 game, bare or through PettingZooWrapper."""
     import envs
 
-    env = envs.make("offense5on4")
+    env = envs.make("offense5on4_v1", info_format="numeric")   # numeric infos: what the wrapper can take
     rng = np.random.default_rng(seed)
     if wrapped:
         from torchrl.envs import PettingZooWrapper
@@ -70,13 +70,7 @@ def env_steps(steps: int, wrapped: bool, seed: int = 0) -> float:
 
 
 def part_wrapper(args) -> dict:
-    try:
-        env_steps(5, wrapped=True)
-    except Exception as err:  # noqa: BLE001 - whatever the wrapper raises, the part is skipped and says why
-        line = str(err).splitlines()[0] if str(err) else type(err).__name__
-        print(f"1. skipped: torchrl's PettingZooWrapper does not take the 5-on-4 game on this branch "
-              f"({type(err).__name__}: {line}); run it again once the games wrap")
-        return {"skipped": line}
+    env_steps(5, wrapped=True)   # warm-up: imports and the compiled kernels
     bare, wrapped = [], []
     for _ in range(args.rounds):
         bare.append(env_steps(args.steps, wrapped=False))

@@ -102,9 +102,10 @@ def test_each_option_is_consumed(family, name):
 
     base = play()
     assert play(**{name: value}) == base
-    assert play(**{name: hi if value < hi else lo}) != base, name
+    far = lo if value - lo > hi - value else hi          # the end of the range farther from the value
+    assert play(**{name: far}) != base, name
     if name == "shot_range":
-        assert play(shot_range=None) != base
+        assert play(shot_range=None) != play(shot_range=lo)
 
 
 def test_an_option_of_the_other_shot_rule_is_rejected_naming_it():
@@ -185,11 +186,15 @@ OPEN_SCENE = {"offense": [(-1.0, 0.0, 0.0), (-1.0, 3.0, math.pi), (-6.0, 4.0, 0.
               "ball": (-1.0 + REACH, 0.0)}
 
 
+# The scenes below were laid out for v0's defenders: their speed, kick and marking gap at v0's values.
+AT_V0 = {k: getattr(V0["offense5on4"], k) for k in ("defense_speed", "kick_speed", "mark_gap")}
+
+
 def test_clear_line_rule_shoots_as_soon_as_the_line_is_clear_and_range_rule_when_pressed():
-    env = envs.make("offense5on4_v1", shot_rule="clear_line", shot_range=None)
+    env = envs.make("offense5on4_v1", shot_rule="clear_line", shot_range=None, **AT_V0)
     env.reset(seed=0, options={"scene": OPEN_SCENE})
     assert _shot(env)[0] == 1  # 10 m out, nobody near the shot lines: it shoots at once
-    env = envs.make("offense5on4_v1", shot_rule="range", shot_range=None)
+    env = envs.make("offense5on4_v1", shot_rule="range", shot_range=None, **AT_V0)
     env.reset(seed=0, options={"scene": OPEN_SCENE})
     frame, nearest = _shot(env)  # it dribbles on until the interceptor presses it
     assert frame > 30 and nearest < 1.5
