@@ -80,7 +80,7 @@ def test_readme_with_refuses_a_readme_without_markers():
     section = readme_section({"versions": {}, "seeds": 1, "command": "c"})
     assert section.startswith(BEGIN) and section.endswith(END)
     results = copy.deepcopy({"versions": {"v1": {"claims": []}}, "seeds": 1, "command": "c"})
-    assert "| claim | paper | ours, v1 (seeds where it held) |" in readme_section(results)
+    assert "| the paper's claim | held on, v1 |" in readme_section(results)
 
 
 def test_the_readmes_results_section_is_what_the_committed_results_json_renders():
@@ -98,7 +98,7 @@ def test_an_edited_readme_results_table_fails_the_check():
     text = (ROOT / "README.md").read_text(encoding="utf-8")
     start = text.index(BEGIN)
     row = text.index("\n| ", text.index("|---", start)) + 1          # the first claim row
-    cell = text.index(" | ", row) + 3                                  # its paper cell
+    cell = text.index(" | ", row) + 3                                  # its first count
     edited = text[:cell] + "99 % " + text[cell:]
     difference = readme_difference(edited, results)
     assert difference is not None and "99 %" in difference

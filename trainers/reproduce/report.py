@@ -213,21 +213,20 @@ def calibration_summary(root: Path) -> dict | None:
 
 
 def readme_section(results: dict) -> str:
-    """The README's results table, as rendered from ``results.json``."""
+    """The README's results table, as rendered from ``results.json``: per claim, on how many seeds it held
+    in each game version (the numbers are in the report)."""
     versions = sorted(results["versions"])
-    lines = [BEGIN, "", "| claim | paper | " + " | ".join(f"ours, {v} (seeds where it held)" for v in versions) + " |",
-             "|---|---|" + "---|" * len(versions)]
+    lines = [BEGIN, "", "| the paper's claim | " + " | ".join(f"held on, {v}" for v in versions) + " |",
+             "|---|" + "---|" * len(versions)]
     cells: dict[str, dict] = {}
     for v, section in sorted(results["versions"].items()):
         for c in section["claims"]:
-            k, n = sum(c["per_seed"]), len(c["per_seed"])
-            row = cells.setdefault(c["id"], {"text": c["text"], "paper": c["paper"]})
-            row[v] = f"{c['ours']} ({k}/{n})"
-    lines += [f"| {r['text']} | {r['paper']} | " + " | ".join(r.get(v, "not run") for v in versions) + " |"
-              for r in cells.values()]
+            row = cells.setdefault(c["id"], {"text": c["text"]})
+            row[v] = f"{sum(c['per_seed'])}/{len(c['per_seed'])}"
+    lines += [f"| {r['text']} | " + " | ".join(r.get(v, "not run") for v in versions) + " |" for r in cells.values()]
     commands = [s.get("command") or results["command"] for _, s in sorted(results["versions"].items())]
-    lines += ["", f"{results['seeds']} seeds per config; " + ", ".join(f"`{c}`" for c in dict.fromkeys(commands))
-              + " ([docs/results/report.md](docs/results/report.md)).", "", END]
+    lines += ["", "Seeds where the claim held, of " + f"{results['seeds']} per config; "
+              + ", ".join(f"`{c}`" for c in dict.fromkeys(commands)) + ".", "", END]
     return "\n".join(lines)
 
 
