@@ -181,7 +181,7 @@ def test_neural_tiny(tmp_path):
     assert summary["budget"] == 4 and set(summary["greedy"]) == {"tabular", "values", "raw"}
     assert set(summary["baselines"]) == {"always dribble-shoot", "random"}
     runs = {p.name: len((p / "metrics.jsonl").read_text().splitlines()) for p in (tmp_path / "out" / "runs").iterdir()}
-    assert runs == {"raw__offense5on4__seed0": 8, "values__offense5on4__seed0": 4, "tabular__offense5on4__seed0": 4}
+    assert runs == {"raw__offense5on4_v1__seed0": 8, "values__offense5on4_v1__seed0": 4, "tabular__offense5on4_v1__seed0": 4}
     for name in ("compare.png", "compare.md", "compare.json", "neural.md"):
         assert (tmp_path / "out" / name).stat().st_size > 0
     md = (tmp_path / "out" / "neural.md").read_text()

@@ -117,9 +117,11 @@ def render(results: dict) -> str:
     """``report.md``: per experiment its figures, the paper beside each version, then the claims."""
     versions = sorted(results["versions"])
     head = " | ".join(f"ours, {v} (mean ± 95 % CI, %)" for v in versions)
-    lines = ["# The paper, reproduced", "", f"`{results['command']}`: {results['seeds']} seeds per config, "
-             f"wall time {results['wall_s'] / 60:.1f} min. Machine: {results['machine']['summary']}. "
-             f"Packages: {', '.join(f'{k} {v}' for k, v in results['packages'].items())}.", ""]
+    runs = [f"`{s['command']}` ({s['wall_s'] / 60:.1f} min)" if s.get("command") else
+            f"`{results['command']}` ({results['wall_s'] / 60:.1f} min)" for _, s in sorted(results["versions"].items())]
+    lines = ["# The paper, reproduced", "", *(f"{v}: {r}." for v, r in zip(versions, runs))]
+    lines += ["", f"Machine: {results['machine']['summary']}. "
+              f"Packages: {', '.join(f'{k} {v}' for k, v in results['packages'].items())}.", ""]
     lines += ["## Claims", "", f"| claim | paper | {' | '.join(versions)} |", "|---|---|" + "---|" * len(versions)]
     for claim in _claim_rows(results):
         lines.append(f"| {claim['text']} | {claim['paper']} | "
@@ -225,7 +227,7 @@ def readme_section(results: dict) -> str:
             row[v] = f"{sum(c['per_seed'])}/{len(c['per_seed'])}"
     lines += [f"| {r['text']} | " + " | ".join(r.get(v, "not run") for v in versions) + " |" for r in cells.values()]
     commands = [s.get("command") or results["command"] for _, s in sorted(results["versions"].items())]
-    lines += ["", "Seeds where the claim held, of " + f"{results['seeds']} per config; "
+    lines += ["", "Seeds where the claim held, of those run: "
               + ", ".join(f"`{c}`" for c in dict.fromkeys(commands)) + ".", "", END]
     return "\n".join(lines)
 
