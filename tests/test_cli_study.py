@@ -87,8 +87,9 @@ def test_gate_oracle_separability_on_hand_made_trials():
     assert np.isnan(separability(sides, trials, 2)[0])          # no trial has a third transition
 
 
-# A stage of 15 trials in which seed 1 assigns its second module to the left side before stage 3.
-ORACLE_TINY = ["trials=45", "game.options.schedule_stage=15", "algo.learners.passer_0.min_experience=200",
+# A stage of 15 trials in which seed 1 assigns its second module to the left side before stage 3 (on v0,
+# the game the study's findings in docs/studies.md were measured on).
+ORACLE_TINY = ["game.name=pass3on1_v0", "trials=45", "game.options.schedule_stage=15", "algo.learners.passer_0.min_experience=200",
                "algo.learners.passer_0.spawn_lock=60"]
 
 
