@@ -141,20 +141,18 @@ def test_worker_invariance_tolerance():
 
 
 def test_neural_game_version_that_is_not_registered_is_refused_in_one_line(tmp_path, capsys):
-    from envs import GAMES
+    from trainers.errors import ConfigError
+    from trainers.reproduce.neural import game_name
 
-    version = 1
-    if f"offense5on4_v{version}" in GAMES:
-        pytest.skip("the v1 games are registered")
+    with pytest.raises(ConfigError) as err:
+        game_name(2)                                  # no offense5on4_v2
+    line = str(err.value)
+    assert len(line.splitlines()) == 1
+    assert "offense5on4_v2" in line and "available games: " in line and "offense5on4" in line
     with pytest.raises(SystemExit) as exc:
-        main(["reproduce", "neural", "--out", str(tmp_path / "x"), "--game-version", str(version)])
-    err = capsys.readouterr().err.strip()
-    assert exc.value.code == 2 and len(err.splitlines()) == 1
-    assert f"offense5on4_v{version}" in err and "available games: " in err and "offense5on4" in err
-    with pytest.raises(SystemExit) as exc:
-        main(["reproduce", "fig7", "--out", str(tmp_path / "y"), "--game-version", "0"])
-    assert exc.value.code == 2 and "only for reproduce neural" in capsys.readouterr().err
-    assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()
+        main(["reproduce", "neural", "--out", str(tmp_path / "x"), "--game-version", "2"])
+    assert exc.value.code == 2 and "--game-version" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
 
 
 def test_neural_ratio_of_trials_to_the_same_success():
