@@ -24,9 +24,23 @@ POLL_S = 0.02
 TREE_EVERY = 5      # polls between samples of the process tree's CPU time
 
 
-def _tree_cpu(root: int, seen: dict[int, float]) -> None:
+def _kind(pid: int, root: int) -> str:
+    """``driver`` (the ``mas train`` process), ``workers`` (Ray's worker processes, whose titles start
+    with ``ray::``) or ``ray`` (Ray's own services: GCS, raylet, monitors, the dashboard agent)."""
+    if pid == root:
+        return "driver"
+    try:
+        with open(f"/proc/{pid}/cmdline", "rb") as f:
+            title = f.read()
+    except OSError:
+        return "ray"
+    return "workers" if title.startswith(b"ray::") else "ray"
+
+
+def _tree_cpu(root: int, seen: dict[int, float], kinds: dict[int, str] | None = None) -> None:
     """CPU seconds of ``root`` and every descendant (Ray's processes included) into ``seen`` (pid ->
-    latest figure; a process's last figure stays after it exits). Linux ``/proc``; nothing elsewhere."""
+    latest figure; a process's last figure stays after it exits), and each one's :func:`_kind` into
+    ``kinds``. Linux ``/proc``; nothing elsewhere."""
     tick = os.sysconf("SC_CLK_TCK")
     parent, cpu = {}, {}
     try:
@@ -54,12 +68,14 @@ def _tree_cpu(root: int, seen: dict[int, float]) -> None:
         todo.extend(children.get(pid, ()))
     for pid in mine & cpu.keys():
         seen[pid] = cpu[pid]
+        if kinds is not None and (pid not in kinds or kinds[pid] == "ray"):   # a worker's title is set late
+            kinds[pid] = _kind(pid, root)
 
 
 def run(config: Path, trials: int, flags: list[str], sets: list[str] = ()) -> dict:
     """One ``mas train`` in a subprocess: ``wall_s`` (start to exit), ``samples`` ([(s, lines)]),
-    ``cpu_s`` (the whole process tree's CPU seconds, Ray's processes included), ``placement`` (the
-    ``mas train: <mode>, N workers`` line)."""
+    ``cpu_s`` (the whole process tree's CPU seconds, Ray's processes included), ``cpu_by_kind`` (those
+    seconds per :func:`_kind`), ``placement`` (the ``mas train: <mode>, N workers`` line)."""
     with tempfile.TemporaryDirectory(prefix="mas-outside-") as tmp:
         run_dir = Path(tmp) / "run"
         argv = [sys.executable, "-m", "trainers.cli", "train", str(config), "--run-dir", str(run_dir),
@@ -71,9 +87,10 @@ def run(config: Path, trials: int, flags: list[str], sets: list[str] = ()) -> di
         with err.open("w") as stderr:
             child = subprocess.Popen(argv, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=stderr)
         metrics, seen, offset, samples, tree, polls = run_dir / "metrics.jsonl", 0, 0, [], {}, 0
+        kinds: dict[int, str] = {}
         while True:
             if polls % TREE_EVERY == 0:
-                _tree_cpu(child.pid, tree)
+                _tree_cpu(child.pid, tree, kinds)
             polls += 1
             done = child.poll() is not None
             try:
@@ -99,7 +116,10 @@ def run(config: Path, trials: int, flags: list[str], sets: list[str] = ()) -> di
             raise SystemExit(f"outside: {trials} trials asked, {seen} in metrics.jsonl")
     lines = [line for line in text.splitlines() if line.startswith("mas train:")]
     reaped = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
-    return {"flags": flags, "wall_s": wall, "samples": samples,
+    by_kind = {kind: 0.0 for kind in ("driver", "workers", "ray")}
+    for pid, cpu in tree.items():
+        by_kind[kinds.get(pid, "ray")] += cpu
+    return {"cpu_by_kind": by_kind, "flags": flags, "wall_s": wall, "samples": samples,
             "cpu_s": max(reaped, sum(tree.values())), "processes": len(tree),
             "placement": next((line for line in lines if " workers" in line and "trials:" not in line), "")}
 
@@ -141,6 +161,8 @@ def compare(config: Path, trials: int, modes: dict[str, list[str]], rounds: int,
             "trials_per_s_20_80_median": round(statistics.median(rates), 1),
             "cpu_s_median": round(statistics.median(r["cpu_s"] for r in runs), 2),
             "processes": runs[-1]["processes"],
+            "cpu_s_by_kind_median": {kind: round(statistics.median(r["cpu_by_kind"][kind] for r in runs), 2)
+                                     for kind in runs[0]["cpu_by_kind"]},
             "wall_vs_baseline": round(statistics.median(wall_ratio), 3),
             "trials_per_s_vs_baseline": round(statistics.median(rate_ratio), 3),
         }
@@ -154,4 +176,9 @@ def summary(result: dict) -> str:
         lines.append(f"  {name:<12} {m['flags']:<28} wall {m['wall_s_median']:7.2f} s (x{m['wall_vs_baseline']:.2f})"
                      f"  20-80 % {m['trials_per_s_20_80_median']:7.1f} trials/s (x{m['trials_per_s_vs_baseline']:.2f})"
                      f"  cpu {m['cpu_s_median']:.1f} s  [{m['placement'].removeprefix('mas train: ')}]")
+        split = ", ".join(f"{kind} {cpu:.1f}" for kind, cpu in m["cpu_s_by_kind_median"].items() if cpu)
+        cores = os.cpu_count() or 1
+        floor = m["cpu_s_median"] / cores / result["modes"][result["baseline"]]["wall_s_median"]
+        lines.append(f"  {'':<12} cpu s by process: {split}; the wall's floor on {cores} cores, cpu / {cores}: "
+                     f"x{floor:.2f} of {result['baseline']}'s wall")
     return "\n".join(lines)

@@ -33,8 +33,9 @@ First, and what a user sees (``--view outside``): ``mas train CONFIG`` run as a 
 (``--workers 0``), on its defaults and with ``--workers 2``, interleaved in rounds; each run's wall time
 (interpreter start, imports, Ray's start and shutdown included), the trials/s read off ``metrics.jsonl``
 between 20 % and 80 % of the run as it is written, and the CPU seconds of its whole process tree (Ray's
-processes included); ratios against the in-process run of the same round, median over rounds
-(``benchmarks/_outside.py``). The runner's own figures below (``--view inside``) exclude start-up and
+processes included), split into the driver, Ray's workers and Ray's own services, with the floor that
+CPU puts under the wall time on this machine's cores; ratios against the in-process run of the same
+round, median over rounds (``benchmarks/_outside.py``). The runner's own figures below (``--view inside``) exclude start-up and
 read a steady-state window, so they are higher than what a user sees.
 
 Run: ``python benchmarks/scaling.py [--view outside|inside|both] [--trials 640] [--batch 32] [--rounds 3]
