@@ -86,4 +86,7 @@ def test_the_scaling_benchmark_times_mas_train_from_outside():
     mode = out["modes"]["in"]
     assert mode["wall_s_median"] > 0 and mode["trials_per_s_20_80_median"] > 0 and mode["cpu_s_median"] > 0
     assert mode["wall_vs_baseline"] == 1.0 and "in-process, 0 workers" in mode["placement"]
+    split = mode["cpu_s_by_kind_median"]    # in process, the driver does all the work: no Ray process at all
+    assert split["driver"] > 0 and split["workers"] == 0 and split["ray"] == 0
+    assert "cpu s by process: driver" in _outside.summary(out) and "floor on" in _outside.summary(out)
     assert _outside.rate([(0.0, 0), (1.0, 2), (2.0, 8), (3.0, 10)], 10) == 6.0   # trials 2 -> 8 from 1 s to 2 s
