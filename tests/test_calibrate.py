@@ -5,11 +5,14 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
 from trainers.calibrate import fit, heldout
 from trainers.calibrate.protocol import OFFENSE, PASSING, PROTOCOLS, coarse_points, fine_points
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_the_coarse_grids_are_the_declared_ones_with_v0s_values_first():
@@ -54,6 +57,23 @@ def test_the_choice_is_the_nearest_mean_and_the_first_on_a_tie():
     twin = fit.aggregate({"a": 3}, near["per_seed"], target)
     assert fit.choose([far, near, twin], target)["point"] == {"a": 1}
     assert near["distance_se"] is not None and len(near["distances"]) == 2
+
+
+@pytest.mark.parametrize("game", sorted(PROTOCOLS))
+def test_a_rerun_plays_v0s_values_where_its_points_are_silent_and_gives_the_committed_stars(game):
+    """Everything not fitted stays at v0's value (docs/calibration.md), not at v1's defaults, which are the
+    calibration's last choice: so a rerun of the protocol measures the very points it measured then."""
+    protocol = PROTOCOLS[game]
+    committed = json.loads((ROOT / "docs" / "calibration" / protocol.name / "calibration.json").read_text())
+    coarse = committed["rows"][:len(protocol.coarse)]
+    assert [r["point"] for r in coarse] == list(protocol.coarse)
+    star = fine_points(protocol, fit.choose(coarse, protocol.target)["point"], "default")
+    assert star == [r["point"] for r in committed["rows"][len(protocol.coarse):]]
+    if game == "offense5on4":       # the one option v1's defaults moved that the coarse points leave out
+        assert "game.options.kick_speed=5.0" in fit.overrides(protocol, protocol.coarse[1])
+        budget = protocol.budgets["default"]
+        assert "kick_speed=5.0" in heldout.command(protocol, "fig15", budget, 1, protocol.coarse[1])
+        assert "kick_speed" not in heldout.command(protocol, "fig15", budget, 0, None)
 
 
 @pytest.fixture(scope="module")

@@ -97,15 +97,28 @@ PASSING = Protocol(
 )
 
 
-def _options_class(protocol: Protocol):
+def _options_class(protocol: Protocol, version: int = 1):
     import envs
 
-    return importlib.import_module(envs.GAMES[protocol.name]).parallel_env().Options
+    name = protocol.name if version == 1 else protocol.name.replace("_v1", f"_v{version}")
+    return importlib.import_module(envs.GAMES[name]).parallel_env().Options
 
 
-def defaults(protocol: Protocol) -> dict[str, Any]:
-    """v1's option defaults (v0's values before the calibration lands)."""
-    return {f.name: f.default for f in dataclasses.fields(_options_class(protocol))}
+def base(protocol: Protocol) -> dict[str, Any]:
+    """What a measurement plays for every option that its point does not set: v0's value ("everything not
+    listed as fitted stays at v0's value"), and v1's own default for an option that only v1 has. Read off
+    v0's game, since v1's defaults are the calibration's last choice, and the protocol must not move with
+    them."""
+    v0 = _options_class(protocol, version=0)   # v0 holds some as plain class attributes, not fields
+    return {f.name: getattr(v0, f.name, f.default) for f in dataclasses.fields(_options_class(protocol))}
+
+
+def options_at(protocol: Protocol, point: Point) -> Point:
+    """The v1 options that play ``point``: the point, plus each option where :func:`base` differs from v1's
+    default, so that a measurement does not depend on v1's current defaults."""
+    v1 = {f.name: f.default for f in dataclasses.fields(_options_class(protocol))}
+    pinned = {k: v for k, v in base(protocol).items() if k not in point and v != v1[k]}
+    return {**pinned, **point}
 
 
 def in_range(protocol: Protocol, key: str, value: Any) -> bool:
@@ -127,12 +140,12 @@ def fine_points(protocol: Protocol, best: Point, grid_name: str) -> list[Point]:
     (v1's own), points already in the coarse grid left out. The tiny grid has no fine stage."""
     if grid_name == "tiny":
         return []
-    fixed = {k: defaults(protocol)[k] for k in protocol.fine_steps}
-    base = {**fixed, **best}
+    fixed = {k: base(protocol)[k] for k in protocol.fine_steps}
+    centre = {**fixed, **best}
     out, seen = [], [{**fixed, **p} for p in protocol.coarse]
     for key, step in protocol.fine_steps.items():
         for sign in (-1, 1):
-            point = {**base, key: round(base[key] + sign * step, 6)}
+            point = {**centre, key: round(centre[key] + sign * step, 6)}
             if in_range(protocol, key, point[key]) and point not in seen and point not in out:
                 out.append(point)
     return out
