@@ -12,7 +12,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from trainers.calibrate.protocol import Budget, Point, Protocol, options_at
+from trainers.calibrate.protocol import Budget, Point, Protocol, option_sets
 
 
 def point_id(point: Point) -> str:
@@ -27,7 +27,7 @@ def label(point: Point) -> str:
 def overrides(protocol: Protocol, point: Point, extra: tuple[str, ...] = ()) -> list[str]:
     """``--set`` overrides that play ``protocol``'s v1 game at ``point``."""
     return [f"game.name={protocol.name}", "logging.tensorboard=false", *extra,
-            *(f"game.options.{k}={json.dumps(v)}" for k, v in options_at(protocol, point).items())]
+            *option_sets(protocol, point)]
 
 
 def measure(protocol: Protocol, point: Point, seed: int, budget: Budget, root: str) -> dict[str, float]:

@@ -7,27 +7,19 @@ measures it alone.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
-from trainers.calibrate.protocol import Budget, Point, Protocol, options_at
-
-
-def _options(protocol: Protocol, point: Point | None) -> Point:
-    """The v1 options at ``point``, the protocol's base included; none for v0 (``point`` None)."""
-    return {} if point is None else options_at(protocol, point)
+from trainers.calibrate.protocol import Budget, Point, Protocol, option_sets
 
 
 def _sets(protocol: Protocol, budget: Budget, point: Point | None) -> list[str]:
     """Family-prefixed overrides of ``mas reproduce all``: the budget's, and v1's options at ``point``."""
-    options = [f"game.options.{k}={json.dumps(v)}" for k, v in _options(protocol, point).items()]
-    return [f"{protocol.game}:{s}" for s in (*budget.heldout_extra, *options)]
+    return [f"{protocol.game}:{s}" for s in (*budget.heldout_extra, *option_sets(protocol, point))]
 
 
 def command(protocol: Protocol, experiment: str, budget: Budget, version: int, point: Point | None) -> str:
     """The ``mas reproduce`` command that measures one held-out experiment alone."""
-    options = (f"game.options.{k}={json.dumps(v)}" for k, v in _options(protocol, point).items())
-    sets = [*budget.heldout_extra, *options]
+    sets = [*budget.heldout_extra, *option_sets(protocol, point)]
     return " ".join([f"mas reproduce {experiment} --out runs/heldout/v{version}/{experiment}",
                      f"--seeds {budget.heldout_seeds} --game-version {version}",
                      f"--eval-trials {budget.heldout_eval_trials}", *(f"--set '{s}'" for s in sets)])

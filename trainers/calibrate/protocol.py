@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import importlib
 import itertools
+import json
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -119,6 +120,12 @@ def options_at(protocol: Protocol, point: Point) -> Point:
     v1 = {f.name: f.default for f in dataclasses.fields(_options_class(protocol))}
     pinned = {k: v for k, v in base(protocol).items() if k not in point and v != v1[k]}
     return {**pinned, **point}
+
+
+def option_sets(protocol: Protocol, point: Point | None) -> list[str]:
+    """``--set`` overrides ``game.options.K=V`` of :func:`options_at`; none for v0 (``point`` None)."""
+    options = {} if point is None else options_at(protocol, point)
+    return [f"game.options.{k}={json.dumps(v)}" for k, v in options.items()]
 
 
 def in_range(protocol: Protocol, key: str, value: Any) -> bool:
